@@ -1,0 +1,107 @@
+"""In-process ROS test harness (used by the repository's root ``conftest.py``).
+
+:class:`RosHarness` owns one isolated rclpy ``Context`` on the session's
+coordinated domain id, spins the nodes added to it on a
+``MultiThreadedExecutor`` in a background thread, and tears everything down:
+nodes destroyed, executor shut down, context shut down, spin thread joined.
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` must be ``LOCALHOST``; the harness refuses
+to start otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable
+
+__all__ = ["RosHarness", "require_localhost_discovery", "wait_for"]
+
+
+def require_localhost_discovery() -> None:
+    """Raise RuntimeError unless DDS discovery is confined to this host."""
+    value = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    if value != "LOCALHOST":
+        raise RuntimeError(f"ROS_AUTOMATIC_DISCOVERY_RANGE is {value!r}; tests run only with LOCALHOST")
+
+
+def wait_for(predicate: Callable[[], bool], timeout_s: float, period_s: float = 0.01) -> bool:
+    """Poll ``predicate`` until it is true or ``timeout_s`` passes (wall time).
+
+    Returns
+    -------
+    bool
+        The predicate's last value.
+    """
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(period_s)
+    return bool(predicate())
+
+
+class RosHarness:
+    """Isolated rclpy context + multi-threaded executor spinning in a thread.
+
+    Parameters
+    ----------
+    domain_id : int
+        ROS domain of the test session (from ``domain_coordinator``).
+    num_threads : int, optional
+        Executor threads (default: the executor's own choice).
+    """
+
+    def __init__(self, domain_id: int, num_threads: int | None = None):
+        import rclpy
+        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        require_localhost_discovery()
+        self.domain_id = int(domain_id)
+        self.context = rclpy.Context()
+        rclpy.init(
+            context=self.context,
+            domain_id=self.domain_id,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
+        self.executor = MultiThreadedExecutor(num_threads=num_threads, context=self.context)
+        self._nodes: list = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, name="ros-harness-spin", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from lambda_common.runtime import spin_until_shutdown
+
+        spin_until_shutdown(self.executor, self._stop, period_s=0.02)
+
+    def add(self, node):
+        """Add a node (created with ``context=harness.context``) and return it."""
+        self._nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def node(self, name: str, **kwargs):
+        """Create, add and return a plain ``rclpy.node.Node`` in the harness context."""
+        from rclpy.node import Node
+
+        return self.add(Node(name, context=self.context, **kwargs))
+
+    def wait_for(self, predicate: Callable[[], bool], timeout_s: float = 5.0) -> bool:
+        """Wait (wall time) until ``predicate()`` is true while the executor spins."""
+        return wait_for(predicate, timeout_s)
+
+    def close(self) -> None:
+        """Stop spinning and destroy every node, the executor and the context."""
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        for node in self._nodes:
+            try:
+                self.executor.remove_node(node)
+            except Exception:
+                pass
+            node.destroy_node()
+        self._nodes.clear()
+        self.executor.shutdown(timeout_sec=2.0)
+        self.context.try_shutdown()

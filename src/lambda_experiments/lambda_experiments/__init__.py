@@ -1,0 +1,1 @@
+"""Recorder, replay, experiment runner, comparison reports, launch files and graph configurations."""

@@ -1,0 +1,4 @@
+"""Plant simulator node.
+
+integrates lambda_model in real or accelerated time and publishes the test-bed topics.
+"""

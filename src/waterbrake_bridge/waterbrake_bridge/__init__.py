@@ -1,0 +1,4 @@
+"""Water-brake load profiles.
+
+(steps, ramps, propeller law, recorded traces), their validation, and the set-point bridge node.
+"""
