@@ -1,33 +1,383 @@
-"""MCAP recorder of experiment topics: ROS node (skeleton until its issue fills it in)."""
+"""MCAP recorder of experiment topics (rosbag2 layout): ROS node.
+
+Subscribes raw (no deserialization) to the contract's topics, an explicit list,
+or every topic on the graph (``topics: ['*']``, re-discovered periodically),
+and writes them with :class:`lambda_experiments.bag_writer.BagWriter`.
+
+Parameters
+----------
+output_dir : str
+    Bag directory to create (``""``: not configured, records nothing, WARN in
+    diagnostics).  If it exists, ``_YYYYmmdd-HHMMSS`` is appended.  Setting it at
+    run time closes the current bag and starts a new one; ``""`` just closes.
+topics : string array
+    ``[""]`` (default): every contract topic; ``["*"]``: every topic discovered;
+    otherwise the names to record.
+exclude : string array
+    Topics never recorded (default: ``/rosout``, ``/parameter_events``).
+discovery_period_s : float
+    Period of graph discovery (new topics, offered QoS) [s].
+compression : str
+    ``zstd`` (chunk compression) or ``none``.
+max_duration_s, max_bytes : float, int
+    Split the bag into a new file after this span [s] / size [B] (0: never).
+flush_period_s : float
+    Period of writing the pending chunk to disk, in (0, 1] [s]: a SIGKILL loses
+    at most about this much.
+queue_depth : int
+    Depth of every subscription.
+
+Diagnostics: component ``recorder`` with ``received``, ``written``,
+``not_written``, ``lost`` (DDS message-lost events), ``topics``, ``bag``, ``files``.
+"""
 
 from __future__ import annotations
 
 import sys
+import threading
+import time
+from pathlib import Path
 
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
-from lambda_common.diagnostics import OK, DiagnosticsPublisher
+from lambda_common import contract
+from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
+from lambda_experiments.bag_writer import BagWriter
+from lambda_experiments.qos_convert import recording_qos, to_rosbags_qos
+
+__all__ = ["RecorderNode", "main", "DEFAULT_EXCLUDE"]
+
+#: Graph infrastructure topics not recorded unless listed explicitly.
+DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
 
 
 class RecorderNode(Node):
-    """MCAP recorder of experiment topics.
+    """Record topics into a rosbag2-layout MCAP bag.
 
-    Declares its parameters and publishes diagnostics; the behaviour lands with its issue.
+    Parameters
+    ----------
+    **kwargs
+        Passed to ``rclpy.node.Node`` (e.g. ``context``, ``parameter_overrides``).
     """
 
     def __init__(self, **kwargs):
         super().__init__("recorder", **kwargs)
-        self.declare_parameter("output_dir", "bags/recording")
+        self.declare_parameter("output_dir", "")
         self.declare_parameter("topics", [""])
+        self.declare_parameter("exclude", DEFAULT_EXCLUDE)
+        self.declare_parameter("discovery_period_s", 1.0)
+        self.declare_parameter("compression", "zstd")
+        self.declare_parameter("max_duration_s", 0.0)
+        self.declare_parameter("max_bytes", 0)
+        self.declare_parameter("flush_period_s", 0.5)
+        self.declare_parameter("queue_depth", 1000)
+        self._lock = threading.RLock()
+        self._bag: BagWriter | None = None
+        self._subs: dict[str, tuple] = {}  # topic -> (subscription, msgtype, qos key)
+        self._received: dict[str, int] = {}
+        self._lost = 0
+        self._write_errors = 0
+        self._last_error = ""
+        self._problem = ""
         self.diagnostics = DiagnosticsPublisher(self)
-        self.diagnostics.set("node", OK, "started")
-        self.get_logger().info("recorder started")
+        self.add_on_set_parameters_callback(self._validate)
+        self._closed_summary: tuple[str, int] | None = None
+        names = ("topics", "exclude", "discovery_period_s", "compression", "max_duration_s", "max_bytes")
+        reasons = [r for n in (*names, "flush_period_s", "queue_depth") if (r := self._check(n, self._p(n)))]
+        ok = not reasons
+        self._discovery_timer = self.create_timer(self._p("discovery_period_s") if ok else 1.0, self.discover)
+        self._flush_timer = self.create_timer(self._p("flush_period_s") if ok else 0.5, self._on_flush_timer)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        if ok:
+            self.open_bag(self._p("output_dir"))
+        else:  # fail safe: record nothing, say why, wait for valid parameters
+            self._problem = "cannot record, invalid parameters: " + "; ".join(reasons)
+            self.get_logger().error(self._problem)
+        self.discover()
+        self.get_logger().info(f"recorder started ({self.status_line()})")
+
+    # -- parameters
+    def _p(self, name):
+        return self.get_parameter(name).value
+
+    @staticmethod
+    def _check(name, value) -> str:
+        """Return why a parameter value is invalid, or ''."""
+        if name == "discovery_period_s" and not (0.05 <= value <= 60.0):
+            return "discovery_period_s must be in [0.05, 60] s"
+        if name == "flush_period_s" and not (0.0 < value <= 1.0):
+            return "flush_period_s must be in (0, 1] s (a SIGKILL loses at most about that much)"
+        if name == "compression" and value not in ("zstd", "none"):
+            return "compression must be 'zstd' or 'none'"
+        if name in ("max_duration_s", "max_bytes") and value < 0:
+            return f"{name} must be >= 0"
+        if name == "queue_depth" and not (1 <= value <= 100000):
+            return "queue_depth must be in [1, 100000]"
+        if name in ("topics", "exclude"):
+            bad = [t for t in value if t not in ("", "*") and not t.startswith("/")]
+            if bad:
+                return f"{name}: topic names must be absolute ('/...'), got {bad}"
+        return ""
+
+    def _validate(self, params) -> SetParametersResult:
+        for p in params:
+            reason = self._check(p.name, p.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params) -> None:
+        names = {p.name for p in params}
+        if "flush_period_s" in names:
+            self._flush_timer.timer_period_ns = int(self._p("flush_period_s") * 1e9)
+        if "discovery_period_s" in names:
+            self._discovery_timer.timer_period_ns = int(self._p("discovery_period_s") * 1e9)
+        if names & {"output_dir", "compression", "max_duration_s", "max_bytes"}:
+            self.close_bag()
+            self.open_bag(self._p("output_dir"))
+        if names & {"topics", "exclude", "queue_depth"}:
+            self._resubscribe_all()
+
+    # -- bag
+    @property
+    def bag_path(self) -> Path | None:
+        """Directory of the bag being written (None if not recording)."""
+        bag = self._bag
+        return bag.path if bag is not None else None
+
+    def open_bag(self, output_dir: str) -> Path | None:
+        """Start a new bag in ``output_dir`` (closing the current one); '' records nothing.
+
+        Returns
+        -------
+        pathlib.Path or None
+            The bag directory actually created.
+        """
+        with self._lock:
+            self.close_bag()
+            self._received = {t: 0 for t in self._received}
+            self._lost = 0
+            self._write_errors = 0
+            if not output_dir:
+                self._problem = "output_dir not set: not recording (set the parameter output_dir)"
+                self._update_diagnostics()
+                return None
+            path = Path(output_dir).expanduser()
+            if path.exists():
+                path = path.with_name(f"{path.name}_{time.strftime('%Y%m%d-%H%M%S')}")
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                self._bag = BagWriter(
+                    path,
+                    compression=self._p("compression"),
+                    max_duration_s=self._p("max_duration_s"),
+                    max_bytes=self._p("max_bytes"),
+                    custom_data={"recorder": self.get_fully_qualified_name()},
+                )
+            except (OSError, ValueError) as exc:
+                self._bag = None
+                self._problem = f"cannot create bag {path}: {exc}"
+                self.get_logger().error(self._problem)
+                self._update_diagnostics()
+                return None
+            self._problem = ""
+            for topic, (_sub, msgtype, _key) in self._subs.items():
+                self._register(topic, msgtype)
+            self.get_logger().info(f"recording into {path}")
+            self._update_diagnostics()
+            return path
+
+    def close_bag(self) -> dict | None:
+        """Finalise the current bag (idempotent).
+
+        Returns
+        -------
+        dict or None
+            Its ``rosbag2_bagfile_information``, None if no bag was open.
+        """
+        with self._lock:
+            bag, self._bag = self._bag, None
+            if bag is None:
+                return None
+            info = bag.close()
+            self.get_logger().info(f"bag {bag.path} closed: {bag.written} messages")
+            self._closed_summary = (str(bag.path), bag.written)
+            return info
+
+    def _register(self, topic: str, msgtype: str) -> None:
+        if self._bag is None:
+            return
+        try:
+            offered = [to_rosbags_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
+            self._bag.add_topic(topic, msgtype, offered)
+        except Exception as exc:  # unknown type definition: say so, keep recording the rest
+            self._last_error = f"{topic}: {exc}"
+            self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
+
+    # -- subscriptions
+    def _wanted(self) -> dict[str, str]:
+        """Return {topic: msgtype} of what should be recorded now."""
+        topics = [t for t in self._p("topics") if t]
+        exclude = set(t for t in self._p("exclude") if t)
+        graph = {name: types for name, types in self.get_topic_names_and_types()}
+        wanted: dict[str, str] = {}
+        if not topics:
+            for name, entry in contract.TOPICS.items():
+                wanted[name] = entry.msg_type
+        elif "*" in topics:
+            for name, types in graph.items():
+                if types:
+                    wanted[name] = types[0]
+        else:
+            for name in topics:
+                if name in contract.TOPICS:
+                    wanted[name] = contract.TOPICS[name].msg_type
+                elif graph.get(name):
+                    wanted[name] = graph[name][0]
+        return {k: v for k, v in wanted.items() if k not in exclude}
+
+    def _qos_for(self, topic: str):
+        offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
+        fallback = contract.qos_profile(contract.TOPICS[topic]) if topic in contract.TOPICS else None
+        if fallback is None:
+            from rclpy.qos import QoSProfile
+
+            fallback = QoSProfile(depth=10)
+        qos = recording_qos(offered, fallback, self._p("queue_depth"))
+        return qos, (int(qos.reliability), int(qos.durability), qos.depth)
+
+    def discover(self) -> None:
+        """Subscribe to newly wanted topics; re-subscribe when the offered QoS needs it."""
+        if self._problem.startswith("cannot record"):
+            return
+        wanted = self._wanted()
+        with self._lock:
+            for topic in list(self._subs):
+                if topic not in wanted or self._subs[topic][1] != wanted[topic]:
+                    self._unsubscribe(topic)
+            for topic, msgtype in wanted.items():
+                qos, key = self._qos_for(topic)
+                if topic in self._subs and self._subs[topic][2] == key:
+                    if self._bag is not None and topic in self._bag.topics:
+                        self._register(topic, msgtype)  # fills in offered QoS found late
+                    continue
+                if topic in self._subs:
+                    self._unsubscribe(topic)
+                self._subscribe(topic, msgtype, qos, key)
+        self._update_diagnostics()
+
+    def _subscribe(self, topic: str, msgtype: str, qos, key) -> None:
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        try:
+            cls = contract.msg_class(msgtype)
+        except Exception as exc:
+            self._last_error = f"{topic}: cannot import {msgtype}: {exc}"
+            return
+        events = SubscriptionEventCallbacks(message_lost=self._on_lost, use_default_callbacks=False)
+
+        def callback(data: bytes, topic=topic) -> None:
+            self._on_message(topic, data)
+
+        try:
+            sub = self.create_subscription(cls, topic, callback, qos, raw=True, event_callbacks=events)
+        except Exception:  # message-lost events unsupported by the RMW
+            sub = self.create_subscription(cls, topic, callback, qos, raw=True)
+        self._subs[topic] = (sub, msgtype, key)
+        self._received.setdefault(topic, 0)
+        self._register(topic, msgtype)
+
+    def _unsubscribe(self, topic: str) -> None:
+        sub = self._subs.pop(topic)[0]
+        self.destroy_subscription(sub)
+
+    def _resubscribe_all(self) -> None:
+        with self._lock:
+            for topic in list(self._subs):
+                self._unsubscribe(topic)
+        self.discover()
+
+    def _on_lost(self, status) -> None:
+        self._lost += int(status.total_count_change)
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        stamp = self.get_clock().now().nanoseconds
+        with self._lock:
+            self._received[topic] = self._received.get(topic, 0) + 1
+            bag = self._bag
+            if bag is None:
+                return
+            try:
+                bag.write(topic, stamp, data)
+            except Exception as exc:  # never crash on one bad message; count and report
+                self._write_errors += 1
+                self._last_error = f"{topic}: {exc}"
+
+    # -- periodic work
+    def _on_flush_timer(self) -> None:
+        with self._lock:
+            bag = self._bag
+            if bag is not None:
+                try:
+                    bag.flush()
+                except Exception as exc:
+                    self._write_errors += 1
+                    self._last_error = f"flush: {exc}"
+        self._update_diagnostics()
+
+    @property
+    def received(self) -> int:
+        """Messages received since the current bag was opened."""
+        return sum(self._received.values())
+
+    @property
+    def written(self) -> int:
+        """Messages written into the current bag."""
+        bag = self._bag
+        return bag.written if bag is not None else 0
+
+    def status_line(self) -> str:
+        """One-line summary of the recording state."""
+        bag = self._bag
+        where = str(bag.path) if bag is not None else "not recording"
+        return f"{where}; topics {len(self._subs)}; received {self.received}; written {self.written}"
+
+    def _update_diagnostics(self) -> None:
+        bag = self._bag
+        values = dict(
+            received=self.received,
+            written=self.written,
+            not_written=self.received - self.written if bag is not None else 0,
+            lost=self._lost,
+            write_errors=self._write_errors,
+            topics=len(self._subs),
+            bag=str(bag.path) if bag is not None else "",
+            files=len(bag.files) if bag is not None else 0,
+        )
+        if self._last_error:
+            values["last_error"] = self._last_error
+        if self._problem:
+            level, message = (ERROR if self._problem.startswith("cannot") else WARN), self._problem
+        elif self._write_errors:
+            level, message = ERROR, f"{self._write_errors} write errors; last: {self._last_error}"
+        else:
+            level, message = OK, f"recording into {values['bag']}"
+        self.diagnostics.set("recorder", level, message, **values)
+
+    def destroy_node(self):
+        """Finalise the bag, then destroy the node."""
+        try:
+            self.close_bag()
+        except Exception as exc:
+            self.get_logger().error(f"closing the bag failed: {exc}")
+        return super().destroy_node()
 
 
 def main(args=None) -> int:
     """Entry point of ``ros2 run lambda_experiments recorder``."""
-    return run_node(RecorderNode, args)
+    return run_node(RecorderNode, args, on_shutdown=lambda node: node.close_bag())
 
 
 if __name__ == "__main__":
