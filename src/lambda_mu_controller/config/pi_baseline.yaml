@@ -1,0 +1,22 @@
+# PI baseline for comparison runs: u = kp e + ki * integral(e) dt, e = lambda_ref - lambda,
+# forward-Euler integrator at period_s; same limits, rate limit and safety as the mu-controller.
+# Gains are in physical units (no scaling): kp [V per unit lambda], ki [V/s per unit lambda].
+/**:
+  ros__parameters:
+    controller_type: pi
+    pi:
+      kp: 0.05
+      ki: 0.025
+    period_s: 0.01
+    command:
+      min_v: -0.2
+      max_v: 0.2
+      rate_limit_v_per_s: 0.5
+    anti_windup: back_calculation
+    feedback_topic: virtual
+    reference:
+      source: constant
+      value: 1.5
+    stale_timeout_s: 0.25
+    recovery_hold_s: 1.0
+    autostart: false

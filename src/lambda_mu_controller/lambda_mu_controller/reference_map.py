@@ -1,0 +1,199 @@
+"""λ reference: a topic, a constant, or a 2-D map λ_ref(T_ice, N_e) (thesis Sec. 6.3; no ROS).
+
+In the thesis the quasi-static optimiser's engine torque T_ice^opt and the engine speed N_e
+address a two-dimensional map of the steady-state λ_ref. The map file is YAML:
+
+.. code-block:: yaml
+
+    T_ice_Nm: [0.0, 500.0, 1000.0]      # engine torque grid [N·m], strictly ascending
+    N_e_rad_s: [104.7, 167.6, 240.9]    # engine speed grid [rad/s], strictly ascending
+                                        # (or N_e_rpm: [...] in rpm, converted to rad/s)
+    lambda_ref:                         # len(T_ice_Nm) rows × len(N_e_rad_s) columns [-]
+      - [3.0, 3.2, 3.4]
+      - [2.0, 2.2, 2.4]
+      - [1.6, 1.7, 1.8]
+
+Between grid points λ_ref is interpolated bilinearly; outside the grid the inputs are clamped
+to its edges (no extrapolation).
+
+Examples
+--------
+>>> m = reference_map_from_dict({"T_ice_Nm": [0, 100], "N_e_rad_s": [100, 200],
+...                              "lambda_ref": [[2.0, 3.0], [1.0, 2.0]]})
+>>> round(m(50.0, 150.0), 6), m(-10.0, 500.0)
+(2.0, 3.0)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import RegularGridInterpolator
+
+__all__ = ["ReferenceMap", "ReferenceSelector", "load_reference_map", "reference_map_from_dict"]
+
+_RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
+
+
+class ReferenceMap:
+    """Bilinear map λ_ref(T_ice, N_e), clamped at the grid edges.
+
+    Parameters
+    ----------
+    T_ice : array_like
+        Engine torque grid [N·m], strictly ascending, at least 2 points.
+    N_e : array_like
+        Engine speed grid [rad/s], strictly ascending, at least 2 points.
+    lambda_ref : array_like
+        Table of shape ``(len(T_ice), len(N_e))`` [-], finite and >= 1 (a diesel runs lean).
+
+    Raises
+    ------
+    ValueError
+        With the reason, if the grid or the table is not usable.
+    """
+
+    def __init__(self, T_ice, N_e, lambda_ref):
+        T = np.asarray(T_ice, dtype=float).reshape(-1)
+        N = np.asarray(N_e, dtype=float).reshape(-1)
+        L = np.asarray(lambda_ref, dtype=float)
+        for name, g in (("T_ice", T), ("N_e", N)):
+            if g.size < 2:
+                raise ValueError(f"{name} grid needs at least 2 points, has {g.size}")
+            if not np.all(np.isfinite(g)):
+                raise ValueError(f"{name} grid has non-finite entries")
+            if not np.all(np.diff(g) > 0):
+                raise ValueError(f"{name} grid is not strictly ascending")
+        if L.shape != (T.size, N.size):
+            raise ValueError(
+                f"lambda_ref has shape {L.shape}, expected (len(T_ice), len(N_e)) = {(T.size, N.size)}"
+            )
+        if not np.all(np.isfinite(L)):
+            raise ValueError("lambda_ref has non-finite entries")
+        if np.any(L < 1.0):
+            raise ValueError(f"lambda_ref has values below 1 (min {L.min():.4g}); a diesel runs lean")
+        self.T_ice, self.N_e, self.table = T, N, L
+        self._interp = RegularGridInterpolator((T, N), L, method="linear")
+
+    def __call__(self, T_ice: float, N_e: float) -> float:
+        """Return λ_ref at engine torque ``T_ice`` [N·m] and speed ``N_e`` [rad/s] (NaN if not finite)."""
+        if not (math.isfinite(T_ice) and math.isfinite(N_e)):
+            return math.nan
+        t = min(max(T_ice, self.T_ice[0]), self.T_ice[-1])
+        n = min(max(N_e, self.N_e[0]), self.N_e[-1])
+        return float(self._interp((t, n)))
+
+
+def reference_map_from_dict(doc: Mapping) -> ReferenceMap:
+    """Build a :class:`ReferenceMap` from the YAML layout of the module docstring.
+
+    Parameters
+    ----------
+    doc : mapping
+        Keys ``T_ice_Nm``, ``N_e_rad_s`` (or ``N_e_rpm``) and ``lambda_ref``.
+
+    Returns
+    -------
+    ReferenceMap
+
+    Raises
+    ------
+    ValueError
+        If keys are missing or the content is not usable.
+    """
+    if not isinstance(doc, Mapping):
+        raise ValueError("map file must hold a mapping with T_ice_Nm, N_e_rad_s, lambda_ref")
+    missing = [k for k in ("T_ice_Nm", "lambda_ref") if k not in doc]
+    if "N_e_rad_s" in doc:
+        N = doc["N_e_rad_s"]
+    elif "N_e_rpm" in doc:
+        N = [float(v) * _RPM for v in doc["N_e_rpm"]]
+    else:
+        missing.append("N_e_rad_s")
+        N = None
+    if missing:
+        raise ValueError(f"map is missing {missing}")
+    try:
+        return ReferenceMap(doc["T_ice_Nm"], N, doc["lambda_ref"])
+    except (TypeError, ValueError) as exc:
+        raise ValueError(str(exc)) from None
+
+
+def load_reference_map(path: str | Path) -> ReferenceMap:
+    """Load a λ_ref(T_ice, N_e) map from a YAML file.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    ReferenceMap
+
+    Raises
+    ------
+    OSError
+        If the file cannot be read.
+    ValueError
+        If it is not valid YAML or not a usable map.
+    """
+    import yaml
+
+    if not str(path):
+        raise ValueError("no map file given")
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"not valid YAML: {exc}") from None
+    return reference_map_from_dict(doc)
+
+
+class ReferenceSelector:
+    """λ_ref from a topic, a constant, or the map, with the time of the data it came from.
+
+    Parameters
+    ----------
+    source : str
+        ``topic``, ``constant`` or ``map``.
+    value : float
+        The constant λ_ref (``constant``).
+    ref_map : ReferenceMap, optional
+        The map (``map``).
+    """
+
+    def __init__(self, source: str, value: float = math.nan, ref_map: ReferenceMap | None = None):
+        if source not in ("topic", "constant", "map"):
+            raise ValueError(f"reference source {source!r} not one of topic, constant, map")
+        if source == "map" and ref_map is None:
+            raise ValueError("reference source 'map' needs a map")
+        self.source, self.value, self.ref_map = source, float(value), ref_map
+        self._topic: tuple[float, float] | None = None
+        self._op: tuple[float, float, float] | None = None
+
+    def update_topic(self, lambda_ref: float, t: float) -> None:
+        """Record a λ_ref sample received on the reference topic at time ``t`` [s]."""
+        self._topic = (float(lambda_ref), float(t))
+
+    def update_operating_point(self, T_ice: float, N_e: float, t: float) -> None:
+        """Record engine torque [N·m] and speed [rad/s] received at time ``t`` [s]."""
+        self._op = (float(T_ice), float(N_e), float(t))
+
+    def current(self, t: float) -> tuple[float | None, float | None]:
+        """Return ``(λ_ref, time of its data)``; ``(None, None)`` if no data arrived yet.
+
+        Parameters
+        ----------
+        t : float
+            Current time [s] (the stamp of a constant).
+        """
+        if self.source == "constant":
+            return self.value, t
+        if self.source == "topic":
+            return (None, None) if self._topic is None else self._topic
+        if self._op is None:
+            return None, None
+        T_ice, N_e, stamp = self._op
+        return self.ref_map(T_ice, N_e), stamp
