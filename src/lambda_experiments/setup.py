@@ -26,6 +26,8 @@ setup(
         "console_scripts": [
             "recorder = lambda_experiments.recorder_node:main",
             "replay = lambda_experiments.replay_node:main",
+            "compare = lambda_experiments.compare_cli:main",
+            "bag_recover = lambda_experiments.bag_recover:main",
         ],
     },
 )
