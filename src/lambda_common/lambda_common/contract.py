@@ -105,7 +105,7 @@ EXHAUST_LAMBDA = Topic(
 )
 EXHAUST_NOX = Topic("/testbed/exhaust/nox", _F64, "ppm", QOS_SENSOR, "NOx analyser")
 EXHAUST_OPACITY = Topic("/testbed/exhaust/opacity", _F64, "%", QOS_SENSOR, "opacity meter")
-EXHAUST_O2 = Topic("/testbed/exhaust/o2", _F64, "%", QOS_SENSOR, "exhaust oxygen, volume percent (J1939 SPN 3217)")
+EXHAUST_O2 = Topic("/testbed/exhaust/o2", _F64, "%", QOS_SENSOR, "exhaust oxygen, vol-% (J1939 SPN 3217)")
 WATERBRAKE_TORQUE = Topic("/testbed/waterbrake/torque", _F64, "N*m", QOS_SENSOR, "water-brake actual torque")
 WATERBRAKE_TORQUE_SETPOINT = Topic(
     "/testbed/waterbrake/torque_setpoint",
