@@ -116,7 +116,7 @@ def weight_from_parameters(params, order: int):
 
 
 def uncertainty_cover(
-    family, nominal, order: int, omega, *, undershoot_weight: float = 10.0, n_starts: int = 8, seed: int = 0
+    family, nominal, order: int, omega, *, undershoot_weight: float = 10.0, n_starts: int = 4, seed: int = 0
 ):
     """Stable minimum-phase multiplicative weight above every member's relative error.
 
@@ -187,7 +187,7 @@ def uncertainty_cover(
         if order == 0:
             best = x0
             break
-        res = optimize.least_squares(resid, x0, method="trf", max_nfev=2000)
+        res = optimize.least_squares(resid, x0, method="trf", max_nfev=400)
         if best is None or res.cost < best[1]:
             best = (res.x, res.cost)
     x = best if order == 0 else best[0]
