@@ -1,0 +1,159 @@
+# CAT 3176B hybrid test bed (LME) -- parameter set of the mean-value plant (lambda_model).
+# Every number states its source or is marked ASSUMPTION (with the reasoning).
+# Sources: [T] the thesis (spec/lambda-control-thesis.txt), [N] shared/notes/engine-parameters.md
+# (W&E = Wahlstroem & Eriksson 2011, Scania 12.7 L; LiU genset model), [C] calibration of this
+# model so that the steady states at 1600 rpm / 100-500 N*m meet issue 3 (N_tc 20-40 krpm,
+# p_im 1.0-2.5 bar) -- calibrated values are physical parameters, never output curve fits.
+# The loader (lambda_model.parameters) rejects a missing, unknown or out-of-range field.
+
+ambient:
+  p_amb: 1.0e5        # Pa, engine room; ASSUMPTION (standard 1 bar)
+  T_amb: 298.15       # K, engine room 25 degC; ASSUMPTION
+  T_w: 303.15         # K, air-cooler coolant 30 degC; ASSUMPTION
+
+gas:
+  R_a: 287.0          # J/(kg K), dry air (textbook)
+  gamma_a: 1.4        # air (textbook); cp_a, cv_a are derived
+  R_g: 288.0          # J/(kg K), lean diesel exhaust (textbook, Guzzella & Onder)
+  gamma_g: 1.34       # exhaust gas at 600-800 K (textbook); cp_g, cv_g derived
+  nu_a: 1.6e-5        # m^2/s, air at 300 K (textbook), Reynolds number (2.39)
+
+fuel:                 # [T] Table 2.1
+  H_LV_kcal_per_kg: 10378.0   # kcal/kg -> 43.45 MJ/kg
+  carbon_pct: 86.624
+  hydrogen_pct: 13.37
+  sulphur_pct: 0.0022         # ignored in AFR_st, as in the thesis
+  nitrogen_pct: 0.0014        # ignored in AFR_st, as in the thesis
+  M_C: 12.011                 # kg/kmol
+  M_H: 1.008                  # kg/kmol (AFR_st from 2.93 = 14.555, thesis 14.554)
+
+engine:
+  z: 6                # [T] Sec. 1.5, 6 cylinders
+  bore: 0.125         # m, [N] 125 x 140 mm (widely quoted for the 3176 family) -> 10.31 L
+  stroke: 0.140       # m, [N]
+  r_c: 16.25          # ASSUMPTION: 3176 family quoted 16.25:1; [N] W&E/genset 17-17.3
+  eta_v_N_rpm: [1000.0, 1500.0, 2000.0]   # [N] W&E fit support points
+  eta_v_values: [0.97, 0.92, 0.89]        # [N] W&E; quadratic through them (2.15, theta = 1)
+  x_r: 0.03           # residual gas fraction (2.95); ASSUMPTION, typical 2-5 % for turbo diesels
+  eta_sc: 1.15        # Seiliger tuning factor (3.1); [C] exhaust 460-480 degC at 500 N*m (W&E 1.05-1.2)
+  x_cv: 0.5           # share of constant-volume combustion (3.1); ASSUMPTION (W&E order)
+  inj_to_pc_deg: 180.0  # deg crank, injection -> power stroke (2.85); ASSUMPTION (half a revolution)
+  M_full_load: 2000.0   # N*m, fuel limit; ASSUMPTION (448 kW @ 2300 rpm is 1860 N*m [N]; peak torque higher)
+
+willans:              # (2.84) regression at 1600 rpm, Fig. 2.5 (values not printed in [T])
+  ew: 0.44            # ASSUMPTION in the [N] range (indicated efficiency ~0.43 W&E)
+  p_ml: 1.3e5         # Pa, ASSUMPTION: [N] friction mep 0.8-1.8 bar at 1500 rpm -> M_loss = 107 N*m
+  N_ref_rpm: 1600.0   # [T] Fig. 2.5
+  k_pml_cm2: 0.45     # p_ml(c_m) = p_ml (1 - k + k (c_m/c_m,ref)^2); ASSUMPTION from the [N] genset trend
+
+intake:
+  V_im: 0.017         # m^3, [N] V_im/V_d ~ 1.7 (W&E)
+  A_duct: 0.0079      # m^2, 100 mm charge-air pipe; ASSUMPTION
+  zeta_total: 2.0     # (2.9) pipe friction + 2 elbows; ASSUMPTION (textbook loss coefficients)
+  k_dac: 6.0e4        # Pa/(kg/s)^2 -> 3.8 kPa cooler drop at 0.25 kg/s; ASSUMPTION (typical 2-5 kPa)
+  c_ef: 2.0           # (kg/s)^-2, (2.17) effectiveness 0.88 at 0.25 kg/s; ASSUMPTION
+  L_ad: 1.2           # m, compressor -> cooler (2.98); ASSUMPTION (test-bed piping)
+  L_ac: 0.6           # m, cooler core depth (2.99); ASSUMPTION
+  A_ac: 0.03          # m^2, cooler free flow area (2.99); ASSUMPTION
+
+compressor:           # first-principles map (2.22-2.56); geometry is an ASSUMPTION sized [C] so that
+                      # the engine runs at 20-40 krpm as in the thesis' maps (Figs. 2.2-2.3: 25-35 krpm)
+  D1_tip: 0.100       # m, inducer tip
+  D1_hub: 0.036       # m, inducer hub
+  beta1b_deg: 15.0    # deg from tangential at the rms inducer radius (2.33)
+  D2: 0.154           # m, impeller tip [C]
+  b2: 0.011           # m, exit width t_2 (2.23)
+  beta2_deg: 60.0     # deg from tangential = 30 deg back-sweep (2.24)
+  sigma_slip: 0.84    # (2.26) Wiesner 1 - sqrt(sin 60 deg)/12^0.7 for 12 blades
+  l_i: 0.09           # m, mean passage length (2.36)
+  D_i: 0.022          # m, hydraulic diameter (2.36)
+  A_av: 0.0058        # m^2, mean passage area (2.37)
+  eps_rough: 2.0e-4   # relative roughness (2.38), cast aluminium
+  eps_wake: 0.2       # wake fraction (2.40), Gravdal & Egeland order
+  b_star: 1.0         # diffuser inlet width = impeller exit width (2.40)
+  zeta_vld: 0.35      # vaneless-diffuser stagnation-pressure loss on 1/2 rho_2 c_2^2 (2.42)
+  zeta_in: 0.1        # inlet loss (2.52)
+  d_eta_clearance: 0.05   # (2.45) tip clearance ~3 % of b2; ASSUMPTION
+  d_eta_backflow: 0.02    # (2.45); ASSUMPTION
+  d_eta_volute: 0.02      # (2.45), small for a vaneless diffuser [T]; ASSUMPTION
+  N_min_rpm: 10000.0  # table range, covers the required 20-40 krpm
+  N_max_rpm: 50000.0
+  m_max: 0.8          # kg/s, highest tabulated flow
+  eta_min_map: 0.30   # map ends on the high-flow side where eta_is,c < 0.30 (choke not modelled, [T])
+
+turbine:
+  c_t: 4.6e-5         # (3.7) [C] p_em 1.2-1.6 bar over the load range
+  k_t: 2.6            # (3.7) [N] 2.4-2.9
+  D_t: 0.14           # m, wheel diameter (3.8); ASSUMPTION scaled with D2
+  eta_t_max: 0.74     # (3.10) [N] 0.71-0.82
+  c_u_opt: 1.35       # (3.10) optimum of D_t*w_tc/c_us (= blade-speed ratio 0.675 with r_t)
+
+exhaust:
+  V_em: 0.016         # m^3, [N] V_em/V_d ~ 1.6 (W&E)
+  hA_em: 0.0          # W/K, Q_em of (3.15); assumption G of Ch. 4 (adiabatic), absorbed in eta_sc
+  L_sensor: 0.6       # m, turbine outlet -> lambda probe; [T] Sec. 2.1: probe ~1 m after the valves
+  A_exh_duct: 0.0127  # m^2, 5 inch exhaust pipe; ASSUMPTION
+
+turbocharger:
+  J_tc: 1.5e-3        # kg m^2; [N] 2e-4 for 85 mm wheels, scaled ~D^4.5 to the 154 mm wheel [C]
+
+shaft:
+  J_e: 3.5            # kg m^2, engine 1.8 + EM rotor 1.2 + brake rotor 0.5; ASSUMPTION ([N] 2.5-3.5)
+
+ecu:
+  N_set_rpm: 1600.0   # [T] Exp. I
+  K_p: 1.5e-4         # kg/s per rad/s: ~4 rad/s speed-loop crossover with J_e; ASSUMPTION
+  K_i: 2.0e-4         # kg/s per rad; ASSUMPTION
+  K_a: 1.0e-5         # kg/s per rad/s^2, acceleration damping; ASSUMPTION
+  tau_a: 0.02         # s, acceleration estimate filter; ASSUMPTION
+  a_cut: 15.0         # rad/s^2, fuelling stops above this acceleration ([T] Sec. 2.1); ASSUMPTION
+  a_resume: 5.0       # rad/s^2; ASSUMPTION
+  boost_limiter: false  # optional smoke limiter (off: the thesis' lambda dips are not limited)
+  lambda_limit: 1.2   # [N] LiU genset smoke limiter
+
+em:                   # [T] Eq. 3.48, command [V] -> torque [N*m]; DC gain 2443 N*m/V
+  num: [1485.7, 7345.2]
+  den: [1.0, 3.1475, 6.6877, 3.0062]
+  P_rated: 110000.0   # W, [T] Sec. 1.5 VEM IE1-K21R 315 S4
+  M_rated: 707.0      # N*m, 110 kW at 1486 rpm (4-pole, ~1 % slip); ASSUMPTION from the rating
+  cmd_min: -0.3       # V, accepted command range (|0.3 V| -> 730 N*m, beyond the torque limit)
+  cmd_max: 0.3
+
+waterbrake:           # AVL Zoellner 9n 38F [T] Sec. 1.5; model documented in lambda_model.waterbrake
+  c_fill_max: 0.06    # N*m/(rad/s)^2 -> 1680 N*m at 1600 rpm full fill; ASSUMPTION
+  tau_fill: 0.15      # s, valve + fill dynamics; ASSUMPTION
+  K_p: 2.0e-4         # 1/(N*m); closed loop ~0.5 s rise (Fig. 3.7 shape); ASSUMPTION
+  K_i: 1.5e-3         # 1/(N*m s); ASSUMPTION
+  M_max: 3000.0       # N*m, largest accepted set-point (1200 kW / 4000 rpm = 2865 N*m)
+
+propeller:
+  C_p: 0.01467        # N*m/(rad/s)^2, [T] Table 5.3
+
+sensors:
+  tau_lambda: 0.15    # s, wide-band probe response; ASSUMPTION
+  lambda_max: 12.0    # upper end of the probe/analyser range; ASSUMPTION
+  tau_nox_delay: 1.0  # s, NOx analyser sampling line; ASSUMPTION
+  tau_nox: 0.3        # s; ASSUMPTION
+  tau_opacity_delay: 8.0  # s, opacity ~7 s behind NOx [T] Sec. 7.1
+  tau_opacity: 0.8    # s; ASSUMPTION
+  nox_k: 1600.0       # ppm; NOx ~ 1/lambda ([T] Sec. 7.1, Fig. 1.1 trend): 800 ppm at lambda 2
+  nox_0: 0.0          # ppm
+  opacity_max: 60.0   # %, opacity = bias + max*exp(-(lambda - lambda0)/scale) (Fig. 1.1 PM trend)
+  opacity_lambda0: 1.0
+  opacity_scale: 0.35
+  opacity_bias: 0.5   # %, analogue meter bias [T] Sec. 7.1
+  sigma_N_e: 0.1      # rad/s (1 rpm)
+  sigma_N_tc: 5.0     # rad/s (50 rpm)
+  sigma_p_im: 300.0   # Pa
+  sigma_T_im: 0.2     # K
+  sigma_T_e: 4.0      # N*m
+  sigma_M_em: 2.0     # N*m
+  sigma_M_wb: 3.0     # N*m
+  sigma_lambda: 0.01
+  sigma_nox: 5.0      # ppm
+  sigma_opacity: 0.3  # %
+
+uncertainty:          # Table 5.1 (ranges not printed in [T]; ASSUMPTION, used by covers/Monte-Carlo)
+  delta_ew: [-0.1, 0.1]
+  delta_pml: [-0.2, 0.2]
+  delta_eta_is_t: [-0.15, 0.05]
