@@ -1,29 +1,363 @@
-"""CAN gateway to the test bed: ROS node (skeleton until its issue fills it in)."""
+"""CAN gateway to the test bed: ROS node around :class:`can_gateway.gateway.GatewayCore`.
+
+Decoded frames become contract topics (joint states, intake pressure and temperature, exhaust λ,
+NOx, O2, opacity, water-brake torque); the EM command and the water-brake set-point topics become
+periodic command frames.  Bus faults are handled in the core (reconnect with back-off); this
+module maps parameters, topics and diagnostics only.
+"""
 
 from __future__ import annotations
 
+import math
 import sys
 
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
-from lambda_common.diagnostics import OK, DiagnosticsPublisher
+from can_gateway import dbc as _dbc
+from can_gateway.gateway import GatewayConfig, GatewayCore, bus_config, parse_filters
+from can_gateway.quantities import (
+    DEFAULT_BAROMETRIC_PRESSURE,
+    DEFAULT_REFERENCE_TORQUE,
+    DEFAULT_SOURCE_ADDRESS,
+)
+from lambda_common import contract
+from lambda_common.diagnostics import ERROR, OK, STALE, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
+
+PARAMETERS = {
+    "interface": "virtual",  # python-can interface: virtual (tests, SIL) or socketcan (bench)
+    "channel": "lambda_testbed",
+    "bitrate": 250000,  # [bit/s] J1939
+    "receive_filters": "dbc",  # "dbc", "" (none) or "ID:MASK[:ext],..."
+    "dbc_file": "",  # "" = the package's config/testbed.dbc (read at start only)
+    "reference_torque": DEFAULT_REFERENCE_TORQUE,  # [N*m] J1939 SPN 544 of the ECU
+    "barometric_pressure": DEFAULT_BAROMETRIC_PRESSURE,  # [Pa] until an AMB frame arrives
+    "stale_factor": 5.0,  # stale after this many cycle times without a valid value
+    "stale_timeout_min": 0.1,  # [s] floor of every stale timeout
+    "em_watchdog_timeout": 0.2,  # [s] EM command age after which the zero command is sent
+    "source_address": DEFAULT_SOURCE_ADDRESS,  # J1939 source address of the gateway's frames
+    "reconnect_backoff_initial": 0.1,  # [s]
+    "reconnect_backoff_max": 5.0,  # [s]
+    "max_send_failures": 3,  # consecutive send failures that trigger a reconnect
+    "diagnostics_period": 1.0,  # [s]
+}
+_BUS_PARAMS = ("interface", "channel", "bitrate", "receive_filters")
+
+# quantity -> (contract topic); joint quantities are gathered into JOINT_STATES
+_FLOAT_TOPICS = {
+    "lambda": contract.EXHAUST_LAMBDA,
+    "NOx": contract.EXHAUST_NOX,
+    "O2": contract.EXHAUST_O2,
+    "opacity": contract.EXHAUST_OPACITY,
+    "M_wb": contract.WATERBRAKE_TORQUE,
+}
+_JOINTS = (
+    (contract.JOINT_ENGINE, "N_e", "T_e"),
+    (contract.JOINT_ELECTRIC_MOTOR, "N_em", "T_em"),
+    (contract.JOINT_TURBOCHARGER, "N_tc", None),  # no torque measurement: effort 0
+)
+_JOINT_KEYS = {"N_e", "T_e", "N_em", "T_em", "N_tc"}
+
+
+def validate(name: str, value, known_interfaces=None) -> str | None:
+    """Return why a parameter value is invalid, or None.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name (a key of :data:`PARAMETERS`).
+    value
+        Proposed value.
+    known_interfaces : iterable of str, optional
+        Accepted python-can interfaces (``can.VALID_INTERFACES`` by default).
+
+    Returns
+    -------
+    str or None
+    """
+    default = PARAMETERS.get(name)
+    if default is None:
+        return None
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            return f"{name} must be a finite number"
+    elif isinstance(default, int) and (isinstance(value, bool) or not isinstance(value, int)):
+        return f"{name} must be an integer"
+    elif isinstance(default, str) and not isinstance(value, str):
+        return f"{name} must be a string"
+    if name == "interface":
+        import can
+
+        known = set(known_interfaces or can.VALID_INTERFACES)
+        if value not in known:
+            return f"interface {value!r} unknown; python-can knows {sorted(known)}"
+    if name == "channel" and not value.strip():
+        return "channel must not be empty"
+    if name == "bitrate" and not 10000 <= value <= 1000000:
+        return "bitrate must be 10 kbit/s .. 1 Mbit/s"
+    if name == "receive_filters":
+        try:
+            parse_filters(
+                value, index=_dbc.MessageIndex(_dbc.load_database()) if value.strip() == "dbc" else None
+            )
+        except ValueError as exc:
+            return str(exc)
+    if (
+        name in ("reference_torque", "barometric_pressure", "em_watchdog_timeout", "diagnostics_period")
+        and value <= 0
+    ):
+        return f"{name} must be > 0"
+    if name == "stale_factor" and value < 1.0:
+        return "stale_factor must be >= 1 (cycle times)"
+    if name == "stale_timeout_min" and value < 0:
+        return "stale_timeout_min must be >= 0"
+    if name == "source_address" and not 0 <= value <= 253:
+        return "source_address must be a J1939 address 0..253"
+    if name in ("reconnect_backoff_initial", "reconnect_backoff_max") and value <= 0:
+        return f"{name} must be > 0"
+    if name == "max_send_failures" and value < 1:
+        return "max_send_failures must be >= 1"
+    return None
 
 
 class CanGatewayNode(Node):
-    """CAN gateway to the test bed.
+    """CAN gateway between the test bed's bus and the topic contract.
 
-    Declares its parameters and publishes diagnostics; the behaviour lands with its issue.
+    Parameters
+    ----------
+    bus_factory : callable, optional
+        ``bus_factory(config) -> can.BusABC`` (tests inject fault-injecting buses).
+    **kwargs
+        Passed to ``rclpy.node.Node`` (``context=...``, ``parameter_overrides=...``).
     """
 
-    def __init__(self, **kwargs):
+    def __init__(self, bus_factory=None, **kwargs):
         super().__init__("can_gateway", **kwargs)
-        self.declare_parameter("interface", "virtual")
-        self.declare_parameter("channel", "lambda_testbed")
-        self.declare_parameter("bitrate", 250000)
-        self.diagnostics = DiagnosticsPublisher(self)
-        self.diagnostics.set("node", OK, "started")
-        self.get_logger().info("can_gateway started")
+        for name, default in PARAMETERS.items():
+            self.declare_parameter(name, default)
+        self.diagnostics = DiagnosticsPublisher(self, period_s=float(self._p("diagnostics_period")))
+        self.core: GatewayCore | None = None
+        self._joint_cache: dict[str, float] = {}
+        self._pubs = {}
+        self._last_levels: dict[str, int] = {}
+        problems = [r for n in PARAMETERS if (r := validate(n, self._p(n))) is not None]
+        try:
+            db = _dbc.load_database(self._p("dbc_file") or None)
+        except Exception as exc:
+            problems.append(f"cannot load DBC {self._p('dbc_file')!r}: {exc}")
+            db = None
+        if problems:
+            self.diagnostics.set("configuration", ERROR, "; ".join(problems))
+            self.get_logger().error(f"can_gateway not started: {'; '.join(problems)}")
+        else:
+            self.diagnostics.set("configuration", OK, "parameters valid")
+            self._make_core(db, bus_factory)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._check_timer = self.create_timer(0.05, self._check)
+        self.get_logger().info(
+            f"can_gateway started: {self._p('interface')} {self._p('channel')}"
+            f" ({'running' if self.core else 'waiting for a valid configuration'})"
+        )
+
+    # ----------------------------------------------------------------- set-up
+    def _p(self, name):
+        return self.get_parameter(name).value
+
+    def _bus_config(self, db, overrides=None) -> dict:
+        p = dict((n, self._p(n)) for n in _BUS_PARAMS)
+        p.update(overrides or {})
+        filters = parse_filters(p["receive_filters"], _dbc.MessageIndex(db))
+        return bus_config(p["interface"], p["channel"], p["bitrate"], filters)
+
+    def _make_core(self, db, bus_factory):
+        cfg = GatewayConfig(
+            bus=self._bus_config(db),
+            reference_torque=float(self._p("reference_torque")),
+            barometric_pressure=float(self._p("barometric_pressure")),
+            stale_factor=float(self._p("stale_factor")),
+            stale_min_s=float(self._p("stale_timeout_min")),
+            em_watchdog_timeout=float(self._p("em_watchdog_timeout")),
+            source_address=int(self._p("source_address")),
+            backoff_initial=float(self._p("reconnect_backoff_initial")),
+            backoff_max=float(self._p("reconnect_backoff_max")),
+            max_send_failures=int(self._p("max_send_failures")),
+        )
+        for topic in (
+            contract.JOINT_STATES,
+            contract.INTAKE_PRESSURE,
+            contract.INTAKE_TEMPERATURE,
+            *_FLOAT_TOPICS.values(),
+        ):
+            self._pubs[topic.name] = self.create_publisher(
+                contract.msg_class(topic), topic.name, contract.qos_profile(topic)
+            )
+        f64 = contract.msg_class(contract.EM_COMMAND)
+        self.create_subscription(
+            f64, contract.EM_COMMAND.name, self._on_em_command, contract.qos_profile(contract.EM_COMMAND)
+        )
+        self.create_subscription(
+            contract.msg_class(contract.WATERBRAKE_TORQUE_SETPOINT),
+            contract.WATERBRAKE_TORQUE_SETPOINT.name,
+            self._on_setpoint,
+            contract.qos_profile(contract.WATERBRAKE_TORQUE_SETPOINT),
+        )
+        self.core = GatewayCore(cfg, on_values=self._on_values, bus_factory=bus_factory, db=db, log=self._log)
+        self.core.start()
+
+    def _log(self, level: str, text: str) -> None:
+        logger = self.get_logger()
+        {"info": logger.info, "warn": logger.warning, "error": logger.error}.get(level, logger.info)(text)
+
+    # ----------------------------------------------------------------- parameters
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == "dbc_file" and p.value != self._p("dbc_file"):
+                return SetParametersResult(successful=False, reason="dbc_file is read at start only")
+            reason = validate(p.name, p.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        core = self.core
+        if core is None:
+            return SetParametersResult(successful=True)
+        new = {p.name: p.value for p in params}
+        if any(n in new for n in _BUS_PARAMS):
+            core.supervisor.reconfigure(self._bus_config(core.db, new))
+        if "reference_torque" in new:
+            core.set_reference_torque(new["reference_torque"])
+        if "barometric_pressure" in new:
+            core.set_barometric_pressure(new["barometric_pressure"])
+        if "stale_factor" in new or "stale_timeout_min" in new:
+            core.set_stale(
+                new.get("stale_factor", self._p("stale_factor")),
+                new.get("stale_timeout_min", self._p("stale_timeout_min")),
+            )
+        if "em_watchdog_timeout" in new:
+            core.config.em_watchdog_timeout = float(new["em_watchdog_timeout"])
+        if "source_address" in new:
+            core.config.source_address = int(new["source_address"])
+        if "max_send_failures" in new:
+            core.supervisor.max_send_failures = int(new["max_send_failures"])
+        if "reconnect_backoff_initial" in new:
+            core.supervisor.backoff_initial = float(new["reconnect_backoff_initial"])
+        if "reconnect_backoff_max" in new:
+            core.supervisor.backoff_max = float(new["reconnect_backoff_max"])
+        return SetParametersResult(successful=True)
+
+    # ----------------------------------------------------------------- topics
+    def _on_em_command(self, msg) -> None:
+        if self.core is not None:
+            reason = self.core.set_command("cmd", msg.data)
+            if reason:
+                self.get_logger().warning(reason, throttle_duration_sec=1.0)
+
+    def _on_setpoint(self, msg) -> None:
+        if self.core is not None:
+            reason = self.core.set_command("M_req", msg.data)
+            if reason:
+                self.get_logger().warning(reason, throttle_duration_sec=1.0)
+
+    def _on_values(self, values: dict, name: str) -> None:
+        """Publish the quantities of one decoded frame (Notifier thread)."""
+        core = self.core
+        if core is None:
+            return
+        stamp = self.get_clock().now().to_msg()
+        for key, topic in _FLOAT_TOPICS.items():
+            if key in values:
+                msg = self._pubs[topic.name].msg_type()
+                msg.data = float(values[key])
+                self._pubs[topic.name].publish(msg)
+        if "p_im" in values:
+            pub = self._pubs[contract.INTAKE_PRESSURE.name]
+            msg = pub.msg_type()
+            msg.header.stamp = stamp
+            msg.fluid_pressure = float(values["p_im"])
+            pub.publish(msg)
+        if "T_im" in values:
+            pub = self._pubs[contract.INTAKE_TEMPERATURE.name]
+            msg = pub.msg_type()
+            msg.header.stamp = stamp
+            msg.temperature = float(values["T_im"]) - 273.15  # sensor_msgs/Temperature is in degC
+            pub.publish(msg)
+        if _JOINT_KEYS.intersection(values):
+            self._joint_cache.update({k: v for k, v in values.items() if k in _JOINT_KEYS})
+            stale = core.stale()
+            pub = self._pubs[contract.JOINT_STATES.name]
+            msg = pub.msg_type()
+            msg.header.stamp = stamp
+            for joint, vel, eff in _JOINTS:
+                if (
+                    vel in self._joint_cache
+                    and vel not in stale
+                    and (eff is None or (eff in self._joint_cache and eff not in stale))
+                ):
+                    msg.name.append(joint)
+                    msg.velocity.append(float(self._joint_cache[vel]))
+                    msg.effort.append(float(self._joint_cache[eff]) if eff else 0.0)
+            if msg.name:
+                pub.publish(msg)
+
+    # ----------------------------------------------------------------- diagnostics
+    def _set(self, component, level, message, **values):
+        self.diagnostics.set(component, level, message, **values)
+        if self._last_levels.get(component) != level:
+            if self._last_levels.get(component) is not None:
+                log = self.get_logger().info if level == OK else self.get_logger().warning
+                log(f"{component}: {message}")
+            self._last_levels[component] = level
+
+    def _check(self) -> None:
+        core = self.core
+        if core is None:
+            return
+        counters = core.counters()
+        status = core.status()
+        if status["state"] == "connected":
+            level, text = (
+                OK,
+                f"connected ({status['config'].get('interface')} {status['config'].get('channel')})",
+            )
+        else:
+            level, text = ERROR, f"{status['state']}: {status['last_error'] or 'not connected'}"
+        self._set("bus", level, text, last_error=status["last_error"], **counters)
+        timeouts = core.stale_timeouts()
+        for key, age in core.ages().items():
+            if math.isinf(age):
+                self._set(f"signal {key}", STALE, f"{key}: never received", timeout_s=timeouts[key])
+            elif age > timeouts[key]:
+                self._set(
+                    f"signal {key}", STALE, f"{key}: no valid value for {age:.2f} s", timeout_s=timeouts[key]
+                )
+            else:
+                self._set(f"signal {key}", OK, f"{key}: fresh", age_s=f"{age:.3f}", timeout_s=timeouts[key])
+        age = core.command_age("cmd")
+        if core.em_watchdog_active():
+            self._set(
+                "em_command",
+                WARN,
+                "watchdog: zero command sent (no fresh EM command)"
+                + ("" if math.isinf(age) else f" for {age:.2f} s"),
+                tx_zero=core.tx_zero,
+            )
+        else:
+            self._set("em_command", OK, "forwarding EM command", age_s=f"{age:.3f}")
+        if math.isinf(core.command_age("M_req")):
+            self._set("waterbrake_setpoint", WARN, "no set-point received: none sent")
+        else:
+            self._set(
+                "waterbrake_setpoint",
+                OK,
+                "sending the last set-point",
+                age_s=f"{core.command_age('M_req'):.2f}",
+            )
+
+    def destroy_node(self):
+        """Send a last zero EM command, close the bus, then destroy the node."""
+        if self.core is not None:
+            self.core.stop(send_zero=True)
+            self.core = None
+        return super().destroy_node()
 
 
 def main(args=None) -> int:

@@ -1,0 +1,427 @@
+"""Gateway core (no ROS): decode received frames, schedule command frames, supervise the bus.
+
+:class:`GatewayCore` ties together a :class:`~can_gateway.decoder.FrameDecoder`, a
+:class:`~can_gateway.supervisor.BusSupervisor` and the transmit schedule of the two commands:
+
+* ``cmd`` (EM inverter command [V]) goes out every EM_COMMAND cycle (10 ms) from the start; while
+  no finite command newer than ``em_watchdog_timeout`` exists, the frame is the zero command
+  (EmCommand 0 V, EmEnable 00) and ``tx_zero`` counts it.
+* ``M_req`` (water-brake set-point [N*m]) goes out every WB_SETPOINT cycle (20 ms) once a first
+  set-point was received; the last one is held (the brake is never unloaded by the gateway).
+
+Received quantities are handed to ``on_values(values, name)`` in the Notifier's thread; their age
+is tracked for the stale timeouts ``max(stale_factor * cycle, stale_min_s)``.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+from can_gateway import dbc as _dbc
+from can_gateway.decoder import CAN_ERR_BUSOFF, ERROR_FRAME, FrameDecoder
+from can_gateway.quantities import (
+    COMMANDS,
+    DEFAULT_BAROMETRIC_PRESSURE,
+    DEFAULT_REFERENCE_TORQUE,
+    DEFAULT_SOURCE_ADDRESS,
+    QUANTITIES,
+)
+from can_gateway.supervisor import BusSupervisor
+
+__all__ = ["GatewayConfig", "GatewayCore", "bus_config", "parse_filters"]
+
+
+def parse_filters(text: str, index=None) -> list[dict] | None:
+    """Parse the ``receive_filters`` parameter into python-can filters.
+
+    Parameters
+    ----------
+    text : str
+        ``"dbc"``: pass exactly the DBC's PGNs (any source address); ``""`` or ``"none"``: no
+        filter; otherwise comma-separated ``ID:MASK`` or ``ID:MASK:ext`` / ``ID:MASK:std`` entries
+        (decimal or 0x-hex; without a suffix an ID above 0x7FF is extended).
+    index : can_gateway.dbc.MessageIndex, optional
+        Needed for ``"dbc"``.
+
+    Returns
+    -------
+    list of dict or None
+
+    Raises
+    ------
+    ValueError
+        Naming the offending entry.
+    """
+    text = (text or "").strip()
+    if text.lower() in ("", "none"):
+        return None
+    if text.lower() == "dbc":
+        if index is None:
+            raise ValueError("receive_filters 'dbc' needs the DBC")
+        return index.filters()
+    out = []
+    for entry in text.split(","):
+        parts = [p.strip() for p in entry.strip().split(":")]
+        try:
+            if len(parts) not in (2, 3):
+                raise ValueError("expected ID:MASK[:ext|std]")
+            cid, mask = int(parts[0], 0), int(parts[1], 0)
+            if len(parts) == 3:
+                if parts[2] not in ("ext", "std"):
+                    raise ValueError("suffix must be ext or std")
+                ext = parts[2] == "ext"
+            else:
+                ext = cid > 0x7FF
+            limit = 0x1FFFFFFF if ext else 0x7FF
+            if not (0 <= cid <= limit and 0 <= mask <= limit):
+                raise ValueError(f"id/mask outside 0..{limit:#x}")
+        except ValueError as exc:
+            raise ValueError(f"receive_filters entry {entry.strip()!r}: {exc}") from None
+        out.append({"can_id": cid, "can_mask": mask, "extended": ext})
+    return out
+
+
+def bus_config(interface: str, channel: str, bitrate: int, can_filters: list | None = None, **extra) -> dict:
+    """Return the python-can keyword arguments of a bus.
+
+    Parameters
+    ----------
+    interface : str
+        python-can interface (``virtual`` for tests, ``socketcan`` for the bench).
+    channel : str
+        Channel (``can0``; any name for ``virtual``).
+    bitrate : int
+        Bit rate [bit/s] (ignored by ``virtual`` and by ``socketcan``, where ``ip link`` sets it).
+    can_filters : list of dict, optional
+        Receive filters, see :meth:`can_gateway.dbc.MessageIndex.filters`.
+    **extra
+        Further interface-specific keyword arguments.
+
+    Returns
+    -------
+    dict
+    """
+    cfg = {"interface": interface, "channel": channel, **extra}
+    if interface not in ("virtual", "socketcan"):
+        cfg["bitrate"] = int(bitrate)
+    if can_filters:
+        cfg["can_filters"] = list(can_filters)
+    return cfg
+
+
+@dataclass
+class GatewayConfig:
+    """Settings of a :class:`GatewayCore` (the node's parameters, in SI units).
+
+    Parameters
+    ----------
+    bus : dict
+        python-can keyword arguments (:func:`bus_config`).
+    reference_torque : float
+        Engine reference torque T_ref [N*m] (SPN 544).
+    barometric_pressure : float
+        p_amb [Pa] until an AMB frame arrives.
+    stale_factor : float
+        A quantity is stale after ``stale_factor`` cycle times of its message without a valid value.
+    stale_min_s : float
+        Lower bound of every stale timeout [s].
+    em_watchdog_timeout : float
+        Age [s] after which an EM command is no longer fresh (zero command sent instead).
+    source_address : int
+        J1939 source address of the gateway's frames.
+    backoff_initial, backoff_max : float
+        Reconnection back-off bounds [s].
+    max_send_failures : int
+        Consecutive send failures that make the gateway reconnect.
+    """
+
+    bus: dict = field(default_factory=lambda: bus_config("virtual", "lambda_testbed", 250000))
+    reference_torque: float = DEFAULT_REFERENCE_TORQUE
+    barometric_pressure: float = DEFAULT_BAROMETRIC_PRESSURE
+    stale_factor: float = 5.0
+    stale_min_s: float = 0.1
+    em_watchdog_timeout: float = 0.2
+    source_address: int = DEFAULT_SOURCE_ADDRESS
+    backoff_initial: float = 0.1
+    backoff_max: float = 5.0
+    max_send_failures: int = 3
+
+
+class _Tx:
+    __slots__ = ("key", "message", "value_sig", "counter_sig", "enable_sig", "period", "next_due", "counter")
+
+    def __init__(self, key, message, value_sig, counter_sig, enable_sig):
+        self.key, self.message = key, message
+        self.value_sig, self.counter_sig, self.enable_sig = value_sig, counter_sig, enable_sig
+        self.period = _dbc.cycle_time_s(message)
+        self.next_due = 0.0
+        self.counter = 0
+
+
+class GatewayCore:
+    """CAN <-> quantities gateway without ROS.
+
+    Parameters
+    ----------
+    config : GatewayConfig
+    on_values : callable, optional
+        ``on_values(values: dict[str, float], message_name: str)`` for every decoded frame with at
+        least one published quantity (Notifier thread).
+    bus_factory : callable, optional
+        ``bus_factory(bus_config) -> can.BusABC`` (fault injection in tests).
+    db : cantools Database, optional
+        The DBC (project DBC by default).
+    clock : callable
+        Monotonic clock [s] used for ages, the watchdog and the schedule.
+    log : callable, optional
+        ``log(level, text)``.
+    """
+
+    def __init__(
+        self,
+        config: GatewayConfig | None = None,
+        on_values: Callable[[dict, str], None] | None = None,
+        bus_factory=None,
+        db=None,
+        clock: Callable[[], float] = time.monotonic,
+        log: Callable[[str, str], None] | None = None,
+    ):
+        self.config = config or GatewayConfig()
+        self.db = db if db is not None else _dbc.load_database()
+        self.decoder = FrameDecoder(self.db, self.config.reference_torque, self.config.barometric_pressure)
+        self._on_values = on_values
+        self._clock = clock
+        self._log = log or (lambda level, text: None)
+        self.supervisor = BusSupervisor(
+            self.config.bus,
+            self.on_message,
+            bus_factory=bus_factory,
+            backoff_initial=self.config.backoff_initial,
+            backoff_max=self.config.backoff_max,
+            max_send_failures=self.config.max_send_failures,
+            clock=clock,
+            log=self._log,
+        )
+        self.dropped_rx = 0
+        self.tx_zero = 0
+        self.cmd_rejected = 0
+        self.cmd_clamped = 0
+        self._rx_lock = threading.Lock()
+        self._last_seen: dict[str, float] = {}
+        self._timeouts: dict[str, float] = {}
+        for q in QUANTITIES:
+            cyc = _dbc.cycle_time_s(self.db.get_message_by_name(q.message))
+            self._timeouts[q.key] = max(self.config.stale_factor * cyc, self.config.stale_min_s)
+        self._tx = {}
+        for key, (mname, vs, cs, es) in COMMANDS.items():
+            self._tx[key] = _Tx(key, self.db.get_message_by_name(mname), vs, cs, es)
+        self._cmd: dict[str, tuple[float, float]] = {}  # key -> (value, time received)
+        self._started = 0.0
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+
+    # ----------------------------------------------------------------- configuration
+    def set_reference_torque(self, value: float) -> None:
+        """Set T_ref [N*m] (SPN 544) used for T_e."""
+        self.config.reference_torque = float(value)
+        self.decoder.reference_torque = float(value)
+
+    def set_barometric_pressure(self, value: float) -> None:
+        """Set the fallback p_amb [Pa] (used until an AMB frame is decoded)."""
+        self.config.barometric_pressure = float(value)
+        if not self.decoder.p_amb_measured:
+            self.decoder.p_amb = float(value)
+
+    def stale_timeouts(self) -> dict[str, float]:
+        """Return the stale timeout of every quantity [s]."""
+        return dict(self._timeouts)
+
+    def set_stale(self, factor: float, min_s: float) -> None:
+        """Recompute the stale timeouts from a factor (of the cycle time) and a floor [s]."""
+        self.config.stale_factor, self.config.stale_min_s = float(factor), float(min_s)
+        for q in QUANTITIES:
+            cyc = _dbc.cycle_time_s(self.db.get_message_by_name(q.message))
+            self._timeouts[q.key] = max(factor * cyc, min_s)
+
+    # ----------------------------------------------------------------- life cycle
+    def start(self, thread: bool = True, period_s: float = 0.002) -> None:
+        """Open the bus and (optionally) start the service thread that runs :meth:`service`.
+
+        Parameters
+        ----------
+        thread : bool
+            Start a daemon thread calling :meth:`service` every ``period_s``; with False the
+            caller drives :meth:`service` (deterministic tests).
+        period_s : float
+            Service period [s]; well below the shortest cycle time (10 ms).
+        """
+        now = self._clock()
+        self._started = now
+        for tx in self._tx.values():
+            tx.next_due = now
+        self.supervisor.start(now)
+        if thread:
+            self._stop.clear()
+            self._thread = threading.Thread(
+                target=self._run, args=(period_s,), name="can-gateway", daemon=True
+            )
+            self._thread.start()
+
+    def _run(self, period_s: float) -> None:
+        while not self._stop.wait(period_s):
+            try:
+                self.service()
+            except Exception as exc:  # never let the service thread die
+                self._log("error", f"gateway service failed: {exc}")
+
+    def stop(self, send_zero: bool = True) -> None:
+        """Stop the service thread, send one zero EM command (fail safe) and close the bus.
+
+        Parameters
+        ----------
+        send_zero : bool
+            Send a last EM_COMMAND frame with the zero command before closing.
+        """
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        if send_zero:
+            self._cmd.pop("cmd", None)
+            tx = self._tx["cmd"]
+            msg = self._frame(tx, self._clock())
+            self.supervisor.send(msg)
+        self.supervisor.close()
+
+    # ----------------------------------------------------------------- receive
+    def on_message(self, msg) -> None:
+        """Handle one received frame (the Notifier's listener calls this); never raises."""
+        status, name, values = self.decoder.decode(msg)
+        if status == ERROR_FRAME:
+            if msg.arbitration_id & CAN_ERR_BUSOFF:
+                self.supervisor.notify_bus_off()
+            return
+        if not values:
+            return
+        now = self._clock()
+        with self._rx_lock:
+            for k in values:
+                self._last_seen[k] = now
+        if self._on_values is not None:
+            try:
+                self._on_values(values, name)
+            except Exception as exc:
+                self.dropped_rx += 1
+                self._log("error", f"publishing {name} failed: {exc}")
+
+    def ages(self, now: float | None = None) -> dict[str, float]:
+        """Return the age [s] of every quantity's last valid value (inf if never received)."""
+        now = self._clock() if now is None else now
+        with self._rx_lock:
+            seen = dict(self._last_seen)
+        return {q.key: (now - seen[q.key]) if q.key in seen else math.inf for q in QUANTITIES}
+
+    def stale(self, now: float | None = None) -> dict[str, float]:
+        """Return ``{key: age}`` of the quantities whose age exceeds their stale timeout."""
+        return {k: a for k, a in self.ages(now).items() if a > self._timeouts[k]}
+
+    # ----------------------------------------------------------------- commands
+    def set_command(self, key: str, value: float, now: float | None = None) -> str | None:
+        """Accept a fresh command (``cmd`` [V] or ``M_req`` [N*m]).
+
+        Non-finite values are rejected (the watchdog then runs out as if none came); values
+        outside the DBC range are clamped.
+
+        Returns
+        -------
+        str or None
+            The reason if the value was rejected or clamped, else None.
+        """
+        now = self._clock() if now is None else now
+        tx = self._tx[key]
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            v = math.nan
+        if not math.isfinite(v):
+            self.cmd_rejected += 1
+            return f"{key}: non-finite command {value!r} rejected"
+        sig = tx.message.get_signal_by_name(tx.value_sig)
+        reason = None
+        if not sig.minimum <= v <= sig.maximum:
+            self.cmd_clamped += 1
+            reason = f"{key}: {v:g} outside [{sig.minimum:g}, {sig.maximum:g}], clamped"
+            v = min(max(v, sig.minimum), sig.maximum)
+        self._cmd[key] = (v, now)
+        return reason
+
+    def command_age(self, key: str, now: float | None = None) -> float:
+        """Return the age [s] of the last accepted command (inf if none)."""
+        now = self._clock() if now is None else now
+        c = self._cmd.get(key)
+        return math.inf if c is None else now - c[1]
+
+    def em_watchdog_active(self, now: float | None = None) -> bool:
+        """Return True while the EM frame carries the zero command (no fresh command)."""
+        return self.command_age("cmd", now) > self.config.em_watchdog_timeout
+
+    def _frame(self, tx: _Tx, now: float):
+        raw = {tx.counter_sig: tx.counter}
+        tx.counter = (tx.counter + 1) & 0xF
+        if tx.key == "cmd":
+            if self.em_watchdog_active(now):
+                self.tx_zero += 1
+                value, enable = 0.0, 0
+            else:
+                value, enable = self._cmd["cmd"][0], 1
+            raw[tx.enable_sig] = enable
+        else:
+            c = self._cmd.get(tx.key)
+            if c is None:
+                return None
+            value = c[0]
+        return _dbc.encode_frame(
+            tx.message, {tx.value_sig: value}, self.config.source_address, timestamp=time.time(), raw=raw
+        )
+
+    def service(self, now: float | None = None) -> int:
+        """Supervise the bus and send the command frames that are due.
+
+        Returns
+        -------
+        int
+            Number of frames handed to the bus.
+        """
+        now = self._clock() if now is None else now
+        self.supervisor.service(now)
+        sent = 0
+        for tx in self._tx.values():
+            if now < tx.next_due:
+                continue
+            tx.next_due += tx.period
+            if tx.next_due <= now:  # fell behind (stall): no burst, restart the cycle
+                tx.next_due = now + tx.period
+            msg = self._frame(tx, now)
+            if msg is not None and self.supervisor.send(msg):
+                sent += 1
+        return sent
+
+    # ----------------------------------------------------------------- diagnostics
+    def counters(self) -> dict[str, int]:
+        """Return every counter (decoder, supervisor and command side)."""
+        out = self.decoder.counters.as_dict()
+        out.update(self.supervisor.counters.as_dict())
+        out["dropped"] += self.dropped_rx
+        out["tx_zero"] = self.tx_zero
+        out["cmd_rejected"] = self.cmd_rejected
+        out["cmd_clamped"] = self.cmd_clamped
+        return out
+
+    def status(self) -> Mapping[str, object]:
+        """Return bus state, last error and back-off information."""
+        s = self.supervisor
+        return {"state": s.state, "last_error": s.last_error, "config": dict(s.config)}
