@@ -104,7 +104,8 @@ def test_sigkill_loses_at_most_about_one_second_and_bag_recovers(ros, tmp_path):
         assert info.topics[topic.name].count == len(values)
         missing = [t for t, i in before_kill if i >= len(values)]
         print(
-            f"{topic.name}: recovered {len(values)} of {len(before_kill)} sent before the kill; lost {len(missing)}"
+            f"{topic.name}: recovered {len(values)} of {len(before_kill)} sent before the kill, "
+            f"lost {len(missing)}"
         )
         # flush every 0.5 s: what was lost was published in (about) the last second before the kill
         assert len(missing) <= 1.0 * RATE_HZ, (len(missing), len(before_kill))

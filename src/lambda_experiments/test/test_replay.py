@@ -62,7 +62,7 @@ def test_replaying_a_recorded_run_reproduces_values_in_order_with_clock(ros, tmp
     assert ros.wait_for(lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 10.0)
     live = {t.name: [] for t in PLAYED}
     rng = np.random.default_rng(9)
-    for i in range(60):  # a short "test-bed run": 60 samples at 200 Hz with random values
+    for _ in range(60):  # a short "test-bed run": 60 samples at 200 Hz with random values
         for t in PLAYED:
             v = float(rng.normal())
             pubs[t.name].publish(Float64(data=v))
