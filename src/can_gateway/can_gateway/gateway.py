@@ -400,7 +400,7 @@ class GatewayCore:
         self.supervisor.service(now)
         sent = 0
         for tx in self._tx.values():
-            if now < tx.next_due:
+            if now < tx.next_due - 1e-6:  # tolerance: a clock that ticks at the cycle time
                 continue
             tx.next_due += tx.period
             if tx.next_due <= now:  # fell behind (stall): no burst, restart the cycle

@@ -47,7 +47,7 @@ class SupervisorCounters:
     dropped: int = 0
     rx_exceptions: int = 0
     bus_off: int = 0
-    faults: int = 0
+    faults: int = 0  # fault incidents that tore the bus down
     reconnects: int = 0
     connect_failures: int = 0
 
@@ -124,6 +124,7 @@ class BusSupervisor:
         self._notifier: can.Notifier | None = None
         self._fault = threading.Event()
         self._fault_reason = ""
+        self._fault_counts = True
         self._send_failures = 0
         self._backoff = self.backoff_initial
         self._next_attempt = 0.0
@@ -157,8 +158,7 @@ class BusSupervisor:
     def request_reconnect(self, reason: str, fault: bool = True) -> None:
         """Ask for the bus to be torn down and re-opened (thread-safe, returns at once)."""
         self._fault_reason = reason
-        if fault:
-            self.counters.faults += 1
+        self._fault_counts = fault
         self._fault.set()
 
     # ----------------------------------------------------------------- threads
@@ -210,6 +210,8 @@ class BusSupervisor:
                 return
             if self._fault.is_set() and self.state == CONNECTED:
                 self.last_error = self._fault_reason
+                if self._fault_counts:
+                    self.counters.faults += 1
                 self._log(
                     "warn", f"CAN bus fault: {self._fault_reason}; reconnecting in {self._backoff:.2f} s"
                 )
