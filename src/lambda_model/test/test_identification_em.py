@@ -114,7 +114,7 @@ def test_input_delay_is_estimated(em_data):
     p, y0, _ = em_data
     d = 7  # samples
     y = np.concatenate([np.zeros(d), y0[:-d]])
-    model = tfest(p.u, y, DT, 3, 1, delay_s="estimate", max_delay_s=0.15)
+    model = tfest(p.u, y, DT, 3, 1, delay_s="estimate", max_delay_s=0.1)
     assert model.delay_s == pytest.approx(d * DT)
     assert np.all(_rel(model.den[1:], DEN[1:]) < 1e-5)
 

@@ -100,3 +100,33 @@ def test_resample_onto_one_time_base():
     assert d["cmd"] == pytest.approx(c[k])
     with pytest.raises(ValueError):
         resample({"a": ([0, 1], [0, 1]), "b": ([2, 3], [0, 1])}, 0.1)
+
+
+def test_identification_experiment_file_matches_its_schema():
+    from pathlib import Path
+
+    import yaml
+
+    from lambda_common import contract as c
+
+    path = (
+        Path(__file__).resolve().parents[2] / "lambda_experiments" / "config" / "identification_em_prbs.yaml"
+    )
+    doc = yaml.safe_load(path.read_text())
+    assert {"name", "speed_rpm", "brake_setpoint_Nm", "prbs", "duration_s", "record_topics"} <= set(doc)
+    assert doc.get("controller_active", False) is False
+    pr = doc["prbs"]
+    p = prbs(
+        pr["register_length"],
+        pr["clock_period_s"],
+        pr["amplitude_V"],
+        pr["offset_V"],
+        pr["seed"],
+        duration_s=doc["duration_s"],
+    )
+    # whole periods, and the band spans the EM poles of Eq. (3.48) (0.58 and 2.3 rad/s)
+    assert doc["duration_s"] / p.period_s == pytest.approx(round(doc["duration_s"] / p.period_s))
+    assert p.band_rad_s[0] < 0.58 and p.band_rad_s[1] > 3 * 2.3
+    assert c.EM_COMMAND.name in doc["record_topics"] and c.JOINT_STATES.name in doc["record_topics"]
+    known = {getattr(c, k).name for k in dir(c) if isinstance(getattr(c, k), c.Topic)}
+    assert set(doc["record_topics"]) <= known

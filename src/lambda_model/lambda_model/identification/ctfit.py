@@ -260,9 +260,21 @@ class _Problem:
             zeta[:, i] = -xf[n - 1 - i]
         return phi, yf[n], zeta
 
-    def simulate(self, theta):
+    def simulate(self, theta, free_response: bool = False):
+        """Simulate from rest; optionally also return the free responses of the n filter states."""
         a, b, c = self.split(theta)
-        return _cfilter(b, a, self.u, self.dts, self.method_u) + c
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", signal.BadCoefficients)
+            bd, ad, _ = signal.cont2discrete((b, a), self.dts, method=self.method_u)
+        bd = np.ravel(bd)
+        y = signal.lfilter(bd, ad, self.u) + c
+        if not free_response:
+            return y
+        zero = np.zeros_like(self.u)
+        free = np.column_stack(
+            [signal.lfilter(bd, ad, zero, zi=np.eye(1, self.n, i).ravel())[0] for i in range(self.n)]
+        )
+        return y, free
 
     def unscale(self, theta):
         a, b, c = self.split(theta)
@@ -298,7 +310,7 @@ def _check_excitation(pb: _Problem, phi: np.ndarray) -> None:
         )
 
 
-def _fit_fixed_delay(u, y, dt, n, m, k0, offset, intersample, wc, prefilter, iv_iter, refine):
+def _fit_fixed_delay(u, y, dt, n, m, k0, offset, intersample, wc, prefilter, iv_iter, refine, estimate_x0):
     pb = _Problem(u, y, dt, n, m, k0, offset, intersample, wc)
     order = n + 1 if prefilter == "gpmf" else n
     svf = np.real(np.poly(-np.ones(order)))  # (s'+1)^order in scaled time: lambda = wc
@@ -332,7 +344,14 @@ def _fit_fixed_delay(u, y, dt, n, m, k0, offset, intersample, wc, prefilter, iv_
         a, _, _ = pb.split(th)
         if not np.all(np.roots(a).real < 0):
             return np.full_like(y, big)
-        r = y - pb.simulate(th)
+        if estimate_x0:  # variable projection: the best initial state for these parameters
+            y_sim, free = pb.simulate(th, free_response=True)
+            r = y - y_sim
+            if np.all(np.isfinite(free)) and np.all(np.isfinite(r)):
+                x0, *_ = np.linalg.lstsq(free, r, rcond=None)
+                r = r - free @ x0
+        else:
+            r = y - pb.simulate(th)
         return np.where(np.isfinite(r), r, big)
 
     if refine:
@@ -364,14 +383,15 @@ def tfest(
     prefilter: str = "svf",
     iv_iterations: int = 30,
     refine: bool = True,
+    initial_state: str = "estimate",
 ) -> IdentifiedTF:
     """Estimate a continuous-time transfer function from equally sampled data.
 
     Parameters
     ----------
     u, y : array_like
-        Input and output samples (preprocess them first, :mod:`.preprocess`). The model
-        starts from rest at the first sample.
+        Input and output samples (preprocess them first, :mod:`.preprocess`). The record
+        need not start at rest (see ``initial_state``).
     dt : float
         Sample period [s].
     n_poles, n_zeros : int
@@ -397,6 +417,10 @@ def tfest(
         Maximum SRIVC iterations (0: least squares only).
     refine : bool, optional
         Refine by output-error non-linear least squares.
+    initial_state : {'estimate', 'zero'}, optional
+        In the output-error step, estimate the model's state at the first sample (by variable
+        projection, so a record that does not start at rest, e.g. after mean removal, is fitted
+        without bias) or assume rest. The returned model always simulates from rest.
 
     Returns
     -------
@@ -438,6 +462,9 @@ def tfest(
             "the input is constant, so the data are not persistently exciting (Def. 3.2): "
             "no model can be distinguished; excite the system, e.g. with a PRBS (Sec. 3.7.1)"
         )
+    if initial_state not in ("estimate", "zero"):
+        raise IdentificationError(f"initial_state must be 'estimate' or 'zero', got {initial_state!r}")
+    estimate_x0 = initial_state == "estimate"
     wc = float(cutoff_rad_s) if cutoff_rad_s is not None else _default_cutoff(y, dt)
     if isinstance(delay_s, str):
         if delay_s != "estimate":
@@ -453,18 +480,42 @@ def tfest(
         ud = _shift(u, d)
         if len(candidates) > 1:  # cheap screening with the IV estimate, refine only the best
             pb, th, meth, cost, info = _fit_fixed_delay(
-                ud, y, dt, n, m, k0, offset, intersample, wc, prefilter, iv_iterations, False
+                ud,
+                y,
+                dt,
+                n,
+                m,
+                k0,
+                offset,
+                intersample,
+                wc,
+                prefilter,
+                min(iv_iterations, 5),
+                False,
+                estimate_x0,
             )
         else:
             pb, th, meth, cost, info = _fit_fixed_delay(
-                ud, y, dt, n, m, k0, offset, intersample, wc, prefilter, iv_iterations, refine
+                ud, y, dt, n, m, k0, offset, intersample, wc, prefilter, iv_iterations, refine, estimate_x0
             )
         if best is None or cost < best[4]:
             best = (d, pb, th, meth, cost, info)
     d, pb, th, meth, cost, info = best
     if len(candidates) > 1 and refine:
         pb, th, meth, cost, info = _fit_fixed_delay(
-            _shift(u, d), y, dt, n, m, k0, offset, intersample, wc, prefilter, iv_iterations, True
+            _shift(u, d),
+            y,
+            dt,
+            n,
+            m,
+            k0,
+            offset,
+            intersample,
+            wc,
+            prefilter,
+            iv_iterations,
+            True,
+            estimate_x0,
         )
     num, den, c = pb.unscale(th)
     poles = np.roots(den)
@@ -473,6 +524,7 @@ def tfest(
     if not np.all(poles.real < 0):
         raise UnstableModelError(f"the estimated model is unstable (poles {np.round(poles, 6).tolist()})")
     info["delay_samples"] = d
+    info["initial_state"] = initial_state
     return IdentifiedTF(
         num=num,
         den=den,
