@@ -28,6 +28,7 @@ setup(
             "replay = lambda_experiments.replay_node:main",
             "compare = lambda_experiments.compare_cli:main",
             "bag_recover = lambda_experiments.bag_recover:main",
+            "identify = lambda_experiments.identify_cli:main",
         ],
     },
 )

@@ -1,0 +1,45 @@
+# Identification experiment of the electric motor (thesis Sec. 3.7.1), executed by the
+# experiment runner; analysed afterwards with
+#   identify BAG --input /testbed/em/command --output /testbed/joint_states:effort[electric_motor] \
+#            --poles 3 --zeros 1
+#
+# Schema (all fields required unless marked optional):
+#   name              str    experiment name; the bag is recorded as bags/<name>-<timestamp>
+#   speed_rpm         float  engine speed held by the speed governor during the run [rpm]
+#   brake_setpoint_Nm float  water-brake torque set-point held during the run [N*m]
+#   controller_active bool   optional, default false: the lambda controller must be inactive so the
+#                            EM command is the open-loop PRBS (identification needs no feedback)
+#   settle_s          float  optional, default 10: time at the operating point with the command at
+#                            prbs.offset_V before the PRBS starts [s]; the recorded rest gives the
+#                            equilibrium values of Eqs. 3.29-3.30
+#   prbs:                    PRBS on the EM command (lambda_model.identification.prbs.prbs)
+#     register_length int    shift-register length n; period (2**n - 1) * clock_period_s
+#     clock_period_s  float  clock period T_c [s]; excited band 1/period ... 0.443/T_c Hz
+#     amplitude_V     float  half the level difference [V]
+#     offset_V        float  mid level [V]
+#     seed            int    seed of the initial register state (reproducible signal)
+#   duration_s        float  length of the PRBS part [s] (whole periods recommended)
+#   record_topics     list   topics to record (names from lambda_common.contract)
+#
+# Choices here: 8-bit register and 0.2 s clock give a 51 s period and a band of
+# 0.02 ... 2.2 Hz (0.12 ... 14 rad/s) around the EM poles of Eq. 3.48 (0.58 and 2.3 rad/s);
+# +/-0.02 V about 0.04 V is +/-49 N*m about 98 N*m of EM torque at DC (Eq. 3.48 gain 2443 N*m/V),
+# well inside the 110 kW motor's range at 1600 rpm. Four periods: half to fit, half to validate.
+name: identification_em_prbs
+speed_rpm: 1600.0
+brake_setpoint_Nm: 300.0
+controller_active: false
+settle_s: 10.0
+prbs:
+  register_length: 8
+  clock_period_s: 0.2
+  amplitude_V: 0.02
+  offset_V: 0.04
+  seed: 1
+duration_s: 204.0
+record_topics:
+  - /testbed/em/command
+  - /testbed/joint_states
+  - /testbed/waterbrake/torque
+  - /testbed/waterbrake/torque_setpoint
+  - /diagnostics
