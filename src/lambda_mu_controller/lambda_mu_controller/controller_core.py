@@ -377,6 +377,36 @@ class ControllerCore:
         self._status = CoreStatus(ERROR, "fault", self._fault_reason)
 
     # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_values(cls, values, command: float = 0.0) -> ControllerCore:
+        """Build a core from flat ROS parameter values or a ``--params-file`` YAML path.
+
+        Parameters
+        ----------
+        values : mapping or str or Path
+            Flat name → value mapping (``{"controller_type": "pi", ...}``), or the path of a
+            parameters file (e.g. ``config/controller_example.yaml`` or a ``synth`` output).
+        command : float
+            Command applied before the first step [V].
+
+        Returns
+        -------
+        ControllerCore
+
+        Raises
+        ------
+        ValueError
+            With every reason, if the parameters are rejected.
+        """
+        from lambda_mu_controller.controller_params import load_params, read_params_file
+
+        if not hasattr(values, "items"):
+            values = read_params_file(values)
+        params, reasons = load_params(values)
+        if params is None:
+            raise ValueError("; ".join(reasons))
+        return cls(params, command)
+
     @staticmethod
     def _make_limits(p: ControllerParams) -> Limits:
         return Limits(p.min_v, p.max_v, p.rate_limit_v_per_s, p.period_s)

@@ -197,6 +197,8 @@ def _as_int(name, value, reasons):
 
 
 def _as_array(name, value, reasons):
+    if value is None:  # an empty YAML sequence arrives as a parameter without value (nx = 0)
+        return np.zeros(0)
     if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
         if isinstance(value, bytes) and len(value) == 0:
             return np.zeros(0)

@@ -312,3 +312,10 @@ def test_safe_stop_drops_to_zero_and_needs_fresh_data():
     assert core.command > 0
     assert core.safe_stop() == 0.0 and core.command == 0.0
     assert core.step(1.3, 1.6, 2.0) == 0.0 and core.status.mode == "recovering"
+
+
+def test_from_values_loads_a_params_file_or_raises_the_reasons():
+    core = ControllerCore.from_values(CONFIG / "controller_example.yaml")
+    assert core.params.controller_type == "state_space" and core.state.shape == (2,)
+    with pytest.raises(ValueError, match="inverted"):
+        ControllerCore.from_values({"command.min_v": 0.1, "command.max_v": -0.1})

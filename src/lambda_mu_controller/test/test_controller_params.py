@@ -169,3 +169,12 @@ def test_flatten_and_read_params_file(tmp_path):
     )
     assert read_params_file(f) == {"period_s": 0.001}
     assert set(read_params_file(CONFIG / "controller_example.yaml")) <= set(DEFAULTS)
+
+
+def test_pure_gain_controller_with_empty_matrices():
+    # nx = 0: an empty YAML list reaches the node as a parameter without value (None)
+    p, reasons = load_params(
+        _ss(ss__nx=0, ss__A=None, ss__B=[], ss__C=b"", ss__D=[0.5], ss__integrator_poles=0)
+    )
+    assert reasons == []
+    assert p.A.shape == (0, 0) and p.D[0, 0] == 0.5
