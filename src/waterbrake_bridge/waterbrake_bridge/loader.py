@@ -437,8 +437,8 @@ def validate_profile(
             if math.isnan(seg.speed_from):
                 errs.add(seg.line, "speed_rpm", "a propeller segment needs its speed range (speed_rpm)")
                 continue
-            ws = np.linspace(seg.speed_from, seg.speed_to, 41)
-            pts = [(seg.t0, seg.C_p * w * w, w) for w in ws]
+            taus = np.linspace(0.0, seg.duration, 41)
+            pts = [(seg.t0 + x, seg.C_p * seg.speed(x) ** 2, seg.speed(x)) for x in taus]
             lines = [seg.line] * len(pts)
         else:
             taus = np.linspace(0.0, seg.duration, 41)
@@ -467,13 +467,19 @@ def _check_point(q, w, limits, curve, m_curve_max):
         return "speed", f"speed {rpm:.0f} rpm exceeds the brake's {limits.N_max / RPM_TO_RAD_S:.0f} rpm"
     if q < 0:
         return "torque", f"torque {q:g} N*m is negative (a water brake only absorbs)"
+    if math.isfinite(w) and q * w > limits.P_max + 1e-6:
+        return "torque", (
+            f"torque {q:g} N*m at {rpm:.0f} rpm is {q * w / 1e3:.0f} kW,"
+            f" beyond the brake's {limits.P_max / 1e3:.0f} kW"
+        )
     if q > limits.M_max:
         return "torque", f"torque {q:g} N*m exceeds the brake set-point range {limits.M_max:g} N*m"
     if math.isfinite(w):
-        if q * w > limits.P_max + 1e-6:
-            return "torque", (
-                f"torque {q:g} N*m at {rpm:.0f} rpm is {q * w / 1e3:.0f} kW,"
-                f" beyond the brake's {limits.P_max / 1e3:.0f} kW"
+        lo, hi = curve.speed[0], curve.speed[-1]
+        if not lo - 1e-9 <= w <= hi + 1e-9:
+            return "speed", (
+                f"speed {rpm:.0f} rpm outside the engine's torque curve"
+                f" {lo / RPM_TO_RAD_S:.0f}..{hi / RPM_TO_RAD_S:.0f} rpm ({curve.source})"
             )
         m_eng = curve.max_torque(w)
         if q > m_eng + 1e-9:
