@@ -60,11 +60,11 @@ compressor:           # first-principles map (2.22-2.56); geometry is an ASSUMPT
                       # the engine runs at 20-40 krpm as in the thesis' maps (Figs. 2.2-2.3: 25-35 krpm)
   D1_tip: 0.100       # m, inducer tip
   D1_hub: 0.036       # m, inducer hub
-  beta1b_deg: 15.0    # deg from tangential at the rms inducer radius (2.33)
-  D2: 0.154           # m, impeller tip [C]
-  b2: 0.011           # m, exit width t_2 (2.23)
-  beta2_deg: 60.0     # deg from tangential = 30 deg back-sweep (2.24)
-  sigma_slip: 0.84    # (2.26) Wiesner 1 - sqrt(sin 60 deg)/12^0.7 for 12 blades
+  beta1b_deg: 12.0    # deg from tangential at the rms inducer radius (2.33)
+  D2: 0.160           # m, impeller tip [C]
+  b2: 0.008           # m, exit width t_2 (2.23)
+  beta2_deg: 45.0     # deg from tangential = 45 deg back-sweep (2.24): stable, steep speed lines
+  sigma_slip: 0.85    # (2.26) Wiesner 1 - sqrt(sin 45 deg)/12^0.7 for 12 blades
   l_i: 0.09           # m, mean passage length (2.36)
   D_i: 0.022          # m, hydraulic diameter (2.36)
   A_av: 0.0058        # m^2, mean passage area (2.37)
@@ -104,10 +104,13 @@ ecu:
   N_set_rpm: 1600.0   # [T] Exp. I
   K_p: 1.5e-4         # kg/s per rad/s: ~4 rad/s speed-loop crossover with J_e; ASSUMPTION
   K_i: 2.0e-4         # kg/s per rad; ASSUMPTION
-  K_a: 1.0e-5         # kg/s per rad/s^2, acceleration damping; ASSUMPTION
+  K_a: 0.0            # kg/s per rad/s^2, acceleration damping (off; the fuel cut acts on acceleration)
   tau_a: 0.02         # s, acceleration estimate filter; ASSUMPTION
-  a_cut: 15.0         # rad/s^2, fuelling stops above this acceleration ([T] Sec. 2.1); ASSUMPTION
-  a_resume: 5.0       # rad/s^2; ASSUMPTION
+  a_cut: 20.0         # rad/s^2, injections stop above this acceleration ([T] Sec. 2.1); ASSUMPTION
+  a_resume: 5.0       # rad/s^2, the cut ends below this acceleration; ASSUMPTION
+  T_track: 0.1        # s, integral tracks the applied fuel at the limits (bumpless); ASSUMPTION
+  t_ramp: 0.05        # s, cut-out cylinders re-enabled over this time after a fuel cut; ASSUMPTION
+  t_rearm: 1.0        # s, lock-out before the next fuel cut; ASSUMPTION
   boost_limiter: false  # optional smoke limiter (off: the thesis' lambda dips are not limited)
   lambda_limit: 1.2   # [N] LiU genset smoke limiter
 
@@ -121,16 +124,16 @@ em:                   # [T] Eq. 3.48, command [V] -> torque [N*m]; DC gain 2443 
 
 waterbrake:           # AVL Zoellner 9n 38F [T] Sec. 1.5; model documented in lambda_model.waterbrake
   c_fill_max: 0.06    # N*m/(rad/s)^2 -> 1680 N*m at 1600 rpm full fill; ASSUMPTION
-  tau_fill: 0.15      # s, valve + fill dynamics; ASSUMPTION
-  K_p: 2.0e-4         # 1/(N*m); closed loop ~0.5 s rise (Fig. 3.7 shape); ASSUMPTION
-  K_i: 1.5e-3         # 1/(N*m s); ASSUMPTION
+  tau_fill: 0.08      # s, valve + fill dynamics; ASSUMPTION
+  K_p: 6.0e-4         # 1/(N*m); closed loop ~0.2-0.3 s rise (Fig. 3.7 shape); ASSUMPTION
+  K_i: 6.0e-3         # 1/(N*m s); ASSUMPTION
   M_max: 3000.0       # N*m, largest accepted set-point (1200 kW / 4000 rpm = 2865 N*m)
 
 propeller:
   C_p: 0.01467        # N*m/(rad/s)^2, [T] Table 5.3
 
 sensors:
-  tau_lambda: 0.15    # s, wide-band probe response; ASSUMPTION
+  tau_lambda: 0.08    # s, wide-band probe response (t63 70-100 ms); ASSUMPTION
   lambda_max: 12.0    # upper end of the probe/analyser range; ASSUMPTION
   tau_nox_delay: 1.0  # s, NOx analyser sampling line; ASSUMPTION
   tau_nox: 0.3        # s; ASSUMPTION

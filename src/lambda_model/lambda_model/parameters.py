@@ -262,8 +262,11 @@ class ECU:
     K_i: float = _f(0.0, 1e-1, "kg/s per rad", "governor integral gain")
     K_a: float = _f(0.0, 1e-2, "kg/s per rad/s^2", "governor acceleration (derivative) gain")
     tau_a: float = _f(1e-3, 1.0, "s", "acceleration estimate filter")
-    a_cut: float = _f(0.0, 1e4, "rad/s^2", "acceleration above which fuelling stops (Sec. 2.1)")
-    a_resume: float = _f(0.0, 1e4, "rad/s^2", "acceleration below which fuelling resumes")
+    a_cut: float = _f(0.0, 1e4, "rad/s^2", "acceleration above which all injections stop (Sec. 2.1)")
+    a_resume: float = _f(0.0, 1e4, "rad/s^2", "acceleration below which the cut ends")
+    T_track: float = _f(1e-3, 10.0, "s", "anti-windup tracking time of the governor integral")
+    t_ramp: float = _f(1e-3, 10.0, "s", "cylinder cut-out ramp-in time after a fuel cut")
+    t_rearm: float = _f(0.0, 60.0, "s", "lock-out before the fuel cut can trigger again")
     boost_limiter: bool = _b("limit fuel to lambda_limit of the aspirated air")
     lambda_limit: float = _f(1.0, 3.0, "1", "smoke-limiter lambda")
 

@@ -1,0 +1,715 @@
+"""Compiled fixed-step core of the hybrid test-bed plant (no ROS, no Python objects).
+
+Everything here works on flat float64 arrays so that numba can compile it (``cache=True``);
+without numba the same functions run as plain Python (slow, identical results up to
+floating-point contraction).  :mod:`lambda_model.plant` wraps it.
+
+The equations are the thesis' (numbers in the comments); the integration is explicit Euler at
+``dt`` (1 ms by default) with exact (exponential) updates for the linear lags and the zero-order-
+hold discretisation of G_elm.  The fastest continuous dynamics (exhaust-manifold pressure,
+~20 ms at light load) are > 10 steps, so the scheme is stable and the equilibria are exact:
+a fixed point of the step is a zero of the derivatives, the same as the static solver's.
+
+State vector ``x`` (index constants ``X_*``), parameter vector ``P`` (``P_*``), ring buffers
+``buf[B_*, :]`` for the transport and cycle delays, one output row per sample (``Y_*``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # numba is a pinned dependency; the fallback keeps the model usable without it
+    from numba import njit
+except ImportError:  # pragma: no cover
+
+    def njit(*args, **kwargs):
+        """Identity decorator used when numba is unavailable."""
+        if args and callable(args[0]):
+            return args[0]
+        return lambda f: f
+
+
+# ---------------------------------------------------------------------------- state
+X_W_E = 0  # engine/shaft speed omega_e [rad/s]
+X_W_TC = 1  # turbocharger speed omega_tc [rad/s]
+X_P_IM = 2  # intake manifold pressure [Pa]
+X_M_IM = 3  # intake manifold mass [kg]
+X_P_EM = 4  # exhaust manifold pressure [Pa]
+X_M_EM = 5  # exhaust manifold mass [kg]
+X_EM0 = 6  # 6, 7, 8: G_elm states
+X_H_WB = 9  # water-brake fill fraction [-]
+X_UI_WB = 10  # water-brake PI integral [-]
+X_GOV_I = 11  # governor integral [kg/s]
+X_A_F = 12  # filtered shaft acceleration [rad/s^2]
+X_CUT = 13  # fraction of injections cut out by the ECU (0: all fire, 1: fuel cut) [-]
+X_F_EM = 14  # fuel mass fraction of the exhaust-manifold gas [-]
+X_LAM_S = 15  # lambda probe output (lagged) [-]
+X_NOX = 16  # NOx analyser output [ppm]
+X_OPA = 17  # opacity meter output [%]
+X_LAM_CYL = 18  # in-cylinder lambda of the burning charge [-]
+X_M_C = 19  # compressor flow of the previous step (duct-loss term of 2.9) [kg/s]
+X_ETA_C = 20  # compressor efficiency of the previous step (2.11) [-]
+X_T = 21  # time [s]
+X_CUT_HOLD = 22  # fuel cut held (0/1)
+X_REARM = 23  # time until the fuel cut can trigger again [s]
+N_X = 24
+
+# ---------------------------------------------------------------------------- inputs
+U_M_SET = 0  # brake torque set-point [N*m]
+U_CMD = 1  # EM inverter command [V]
+U_W_SET = 2  # governor set speed [rad/s]
+N_U = 3
+
+# ---------------------------------------------------------------------------- ring buffers
+B_MF = 0  # injected fuel flow
+B_ME = 1  # cylinder air flow at the manifold outlet
+B_LAM = 2  # in-cylinder lambda
+B_TAC = 3  # cooler outlet temperature
+B_LAM_EM = 4  # exhaust-manifold outlet lambda (duct)
+B_NOX = 5  # raw NOx at the probe
+B_OPA = 6  # raw opacity at the probe
+B_MF_CYL = 7  # fuel per firing cylinder, as total-flow equivalent
+N_B = 8
+
+# ---------------------------------------------------------------------------- parameters
+P_P_AMB = 0
+P_T_AMB = 1
+P_T_W = 2
+P_R_A = 3
+P_GAM_A = 4
+P_CP_A = 5
+P_CV_A = 6
+P_R_G = 7
+P_GAM_G = 8
+P_CP_G = 9
+P_CV_G = 10
+P_H_LV = 11
+P_AFR = 12
+P_Z = 13
+P_V_D = 14
+P_STROKE = 15
+P_R_C = 16
+P_ETAV_A = 17  # eta_v = a + b N + c N^2, N in krpm
+P_ETAV_B = 18
+P_ETAV_C = 19
+P_X_R = 20
+P_ETA_SC = 21
+P_X_CV = 22
+P_INJ_DEG = 23
+P_M_FL = 24
+P_EW = 25  # already multiplied by (1 + delta_ew) (3.55)
+P_PML = 26  # already multiplied by (1 + delta_pml) (3.56)
+P_CM_REF = 27
+P_K_PML = 28
+P_V_IM = 29
+P_A_DUCT = 30
+P_ZETA = 31
+P_K_DAC = 32
+P_C_EF = 33
+P_L_AD = 34
+P_L_AC = 35
+P_A_AC = 36
+P_C_T = 37
+P_K_T = 38
+P_D_T = 39
+P_ETA_T_MAX = 40  # already multiplied by (1 + delta_eta_is_t) (3.57)
+P_CU_OPT = 41
+P_V_EM = 42
+P_HA_EM = 43
+P_L_SENS = 44
+P_A_EXH = 45
+P_J_TC = 46
+P_J_E = 47
+P_KP = 48
+P_KI = 49
+P_KA = 50
+P_TAU_A = 51
+P_A_CUT = 52
+P_A_RES = 53
+P_BOOST = 54
+P_LAM_LIM = 55
+P_P_EM_RATED = 56
+P_M_EM_RATED = 57
+P_C_FILL = 58
+P_TAU_FILL = 59
+P_KP_WB = 60
+P_KI_WB = 61
+P_C_PROP = 62
+P_LOAD_LAW = 63  # 0: set-point, 1: propeller law
+P_TAU_LAM = 64
+P_LAM_MAX = 65
+P_NOX_DELAY = 66
+P_TAU_NOX = 67
+P_OPA_DELAY = 68
+P_TAU_OPA = 69
+P_NOX_K = 70
+P_NOX_0 = 71
+P_OPA_MAX = 72
+P_OPA_L0 = 73
+P_OPA_S = 74
+P_OPA_BIAS = 75
+P_MF_MIN = 76  # smallest injectable fuel flow per cylinder-event rate [kg/s]
+P_T_TRACK = 77  # governor anti-windup tracking time [s]
+P_T_RAMP = 78  # cut-out ramp-in time after a fuel cut [s]
+P_T_REARM = 79  # lock-out before the next fuel cut [s]
+N_P = 80
+
+# ---------------------------------------------------------------------------- outputs
+Y_T = 0
+Y_N_E = 1
+Y_N_TC = 2
+Y_P_IM = 3
+Y_T_IM = 4
+Y_P_EM = 5
+Y_T_EM = 6
+Y_T_E = 7
+Y_M_EM = 8
+Y_M_WB = 9
+Y_M_SET = 10
+Y_LAM_CYL = 11
+Y_LAM_EXH = 12
+Y_LAM_S = 13
+Y_M_F = 14
+Y_M_AIR = 15
+Y_M_C = 16
+Y_M_T = 17
+Y_PI_C = 18
+Y_PI_T = 19
+Y_T_EXH = 20
+Y_T_C = 21
+Y_T_AC = 22
+Y_ETA_C = 23
+Y_ETA_T = 24
+Y_P_C = 25
+Y_P_T = 26
+Y_NOX = 27
+Y_OPA = 28
+Y_CUT = 29
+Y_COMP_OK = 30
+Y_CMD = 31
+Y_W_SET = 32
+Y_M_F_DEM = 33
+Y_DW_E = 34
+N_Y = 35
+
+OUTPUT_NAMES = (
+    "t",
+    "N_e",
+    "N_tc",
+    "p_im",
+    "T_im",
+    "p_em",
+    "T_em",
+    "T_e",
+    "M_em",
+    "M_brake",
+    "M_brake_set",
+    "lambda_cyl",
+    "lambda_exh",
+    "lambda_sensor",
+    "m_f",
+    "m_air",
+    "m_c",
+    "m_t",
+    "Pi_c",
+    "Pi_t",
+    "T_exh",
+    "T_c",
+    "T_ac",
+    "eta_c",
+    "eta_t",
+    "P_c",
+    "P_t",
+    "NOx",
+    "opacity",
+    "fuel_cut",
+    "compressor_in_map",
+    "cmd_V",
+    "N_e_set",
+    "m_f_demand",
+    "dN_e_dt",
+)
+
+# derivative vector (subset of the state that is integrated by Euler)
+D_W_E = 0
+D_W_TC = 1
+D_P_IM = 2
+D_M_IM = 3
+D_P_EM = 4
+D_M_EM = 5
+N_D = 6
+
+
+@njit(cache=True)
+def comp_lookup(Pi, w_tc, T):
+    """MODEL I lookup: ``(m_c, eta_c, in_map)`` by bilinear interpolation on the (N, Pi) grid.
+
+    ``T`` holds ``[N0, dN, nN, Pi0, dPi, nPi]`` followed by the flattened ``m1``, ``eta1``
+    tables and the per-row ``Pi_lo``, ``Pi_hi`` vectors (see :func:`pack_tables`).
+    """
+    N0 = T[0]
+    dN = T[1]
+    nN = int(T[2])
+    P0 = T[3]
+    dP = T[4]
+    nP = int(T[5])
+    off_m = 6
+    off_e = off_m + nN * nP
+    off_lo = off_e + nN * nP
+    off_hi = off_lo + nN
+    fx = (w_tc - N0) / dN
+    ok = True
+    if fx < 0.0:
+        fx = 0.0
+        ok = False
+    if fx > nN - 1.000001:
+        fx = nN - 1.000001
+        ok = False
+    i = int(fx)
+    u = fx - i
+    lo = T[off_lo + i] * (1 - u) + T[off_lo + i + 1] * u
+    hi = T[off_hi + i] * (1 - u) + T[off_hi + i + 1] * u
+    if Pi < lo or Pi > hi:
+        ok = False
+    fy = (Pi - P0) / dP
+    if fy < 0.0:
+        fy = 0.0
+    if fy > nP - 1.000001:
+        fy = nP - 1.000001
+    j = int(fy)
+    v = fy - j
+    a = off_m + i * nP + j
+    m = T[a] * (1 - u) * (1 - v) + T[a + nP] * u * (1 - v) + T[a + 1] * (1 - u) * v + T[a + nP + 1] * u * v
+    a = off_e + i * nP + j
+    e = T[a] * (1 - u) * (1 - v) + T[a + nP] * u * (1 - v) + T[a + 1] * (1 - u) * v + T[a + nP + 1] * u * v
+    return m, e, ok
+
+
+def pack_tables(cmap) -> np.ndarray:
+    """Flatten a :class:`~lambda_model.compressor.CompressorMap`'s MODEL I tables for the kernel."""
+    t = cmap.tables
+    head = np.array(
+        [
+            t.N_grid[0],
+            t.N_grid[1] - t.N_grid[0],
+            len(t.N_grid),
+            t.Pi_grid[0],
+            t.Pi_grid[1] - t.Pi_grid[0],
+            len(t.Pi_grid),
+        ]
+    )
+    return np.ascontiguousarray(
+        np.concatenate([head, t.m1.ravel(), t.eta1.ravel(), t.Pi_lo, t.Pi_hi]), dtype=np.float64
+    )
+
+
+@njit(cache=True)
+def eta_v(P, w_e):
+    """Volumetric efficiency eta_v(N_e) (2.15 with theta = 1), quadratic in N_e [krpm]."""
+    n = w_e * 60.0 / (2.0 * math.pi) / 1000.0
+    return P[P_ETAV_A] + P[P_ETAV_B] * n + P[P_ETAV_C] * n * n
+
+
+@njit(cache=True)
+def m_loss(P, w_e):
+    """Loss torque M_loss from p_ml(c_m) (2.82-2.83) [N*m]."""
+    c_m = P[P_STROKE] * w_e / math.pi  # (2.83)
+    r = c_m / P[P_CM_REF]
+    p_ml = P[P_PML] * (1.0 - P[P_K_PML] + P[P_K_PML] * r * r)
+    return p_ml * P[P_V_D] / (4.0 * math.pi)  # (2.82)
+
+
+@njit(cache=True)
+def air_path(x, P, T, T_ac_in, m_f_burn, y, d):
+    """Algebra and derivatives of the gas path (manifolds, compressor, turbine, turbo shaft).
+
+    Parameters
+    ----------
+    x : ndarray
+        State.
+    P : ndarray
+        Parameters.
+    T : ndarray
+        Packed compressor tables.
+    T_ac_in : float
+        Cooler-outlet temperature arriving at the manifold (transport-delayed) [K]; NaN to use
+        the undelayed value (steady state).
+    m_f_burn : float
+        Fuel flow burning now (injected tau_inj->PC earlier) [kg/s].
+    y : ndarray
+        Output row, filled with the air-path quantities.
+    d : ndarray
+        Derivatives ``D_*`` of the manifolds and the turbo shaft.
+    """
+    w_e = x[X_W_E]
+    w_tc = max(x[X_W_TC], 1.0)
+    p_im = x[X_P_IM]
+    m_im = x[X_M_IM]
+    p_em = x[X_P_EM]
+    m_em = x[X_M_EM]
+    R_a = P[P_R_A]
+    g_a = P[P_GAM_A]
+    cp_a = P[P_CP_A]
+    R_g = P[P_R_G]
+    g_g = P[P_GAM_G]
+    cp_g = P[P_CP_G]
+    p_amb = P[P_P_AMB]
+    T_amb = P[P_T_AMB]
+    ka = (g_a - 1.0) / g_a
+
+    T_im = p_im * P[P_V_IM] / (R_a * m_im)  # (2.6)
+    T_em = p_em * P[P_V_EM] / (R_g * m_em)  # (3.16)
+    N_e_rpm = w_e * 60.0 / (2.0 * math.pi)
+    m_e = eta_v(P, w_e) * P[P_V_D] * p_im * N_e_rpm / (R_a * T_im * 120.0)  # (2.8), V_cyl z = V_d
+
+    # compressor pressure ratio with duct and cooler losses (2.9-2.11), losses from the last step's flow
+    m_c_prev = x[X_M_C]
+    eta_prev = min(max(x[X_ETA_C], 0.3), 0.95)
+    Pi_est = max(p_im / p_amb, 0.5)
+    rho1 = p_amb / (R_a * T_amb)
+    rho3 = rho1 * Pi_est * eta_prev / (Pi_est**ka - 1.0 + eta_prev)  # (2.11), ideal gas
+    c3 = m_c_prev / (rho3 * P[P_A_DUCT])  # (2.10)
+    Pi_c = (p_im + P[P_ZETA] * 0.5 * rho3 * c3 * c3 + P[P_K_DAC] * m_c_prev * m_c_prev) / p_amb  # (2.9)
+    m_c, eta_c, ok = comp_lookup(Pi_c, w_tc, T)  # MODEL I
+    eta_c = min(max(eta_c, 0.3), 0.95)
+    T_c = T_amb + T_amb * (Pi_c**ka - 1.0) / eta_c  # (2.16)
+    ef = 1.0 - P[P_C_EF] * m_c * m_c  # (2.17)
+    ef = min(max(ef, 0.0), 1.0)
+    T_ac = ef * P[P_T_W] + (1.0 - ef) * T_c  # (2.18)
+    P_c = m_c * cp_a * (T_c - T_amb)  # (2.56)
+    if not T_ac_in == T_ac_in:  # NaN: undelayed
+        T_ac_in = T_ac
+
+    # intake manifold (2.1, 2.7)
+    d[D_M_IM] = m_c - m_e
+    d[D_P_IM] = g_a * R_a / P[P_V_IM] * (m_c * T_ac_in - m_e * T_im)
+
+    # exhaust temperature, Seiliger (3.1-3.3)
+    r_c = P[P_R_C]
+    q_in = m_f_burn * P[P_H_LV] / (m_f_burn + m_e)  # (3.2)
+    base = T_im * r_c ** (g_g - 1.0)
+    x_p = 1.0 + q_in * P[P_X_CV] / (P[P_CV_A] * base)  # (3.3)
+    Pi_e = max(p_em / p_im, 0.1)
+    T_exh = (
+        P[P_ETA_SC]
+        * Pi_e ** (1.0 - 1.0 / g_g)
+        * r_c ** (1.0 - g_g)
+        * x_p ** (1.0 / g_g - 1.0)
+        * (q_in * ((1.0 - P[P_X_CV]) / cp_g + P[P_X_CV] / P[P_CV_G]) + base)
+    )  # (3.1)
+
+    # turbine flow (3.6-3.7), efficiency (3.8-3.10), power (3.13); no reverse flow
+    Pi_t = p_em / p_amb
+    kg = (g_g - 1.0) / g_g
+    if Pi_t > 1.0:
+        m_t = p_em / math.sqrt(T_em) * P[P_C_T] * math.sqrt(1.0 - Pi_t ** (-P[P_K_T]))
+        expn = 1.0 - Pi_t ** (-kg)
+    else:
+        m_t = 0.0
+        expn = 0.0
+    c_us = math.sqrt(2.0 * cp_g * T_em * expn)  # (3.9)
+    if c_us > 1e-6:
+        cu = P[P_D_T] * w_tc / c_us / P[P_CU_OPT]  # (3.8)
+        eta_t = P[P_ETA_T_MAX] * (2.0 * cu - cu * cu)  # (3.10) incl. (1 + delta) of (3.57)
+    else:
+        eta_t = 0.0
+    eta_t = min(max(eta_t, 0.0), 0.98)
+    P_t = m_t * cp_g * T_em * eta_t * expn  # (3.13)
+
+    # exhaust manifold (3.14-3.16)
+    m_in = m_e + m_f_burn
+    Q_em = P[P_HA_EM] * (T_em - T_amb)
+    d[D_M_EM] = m_in - m_t
+    d[D_P_EM] = g_g * R_g / P[P_V_EM] * (m_in * T_exh - m_t * T_em) - (g_g - 1.0) / P[P_V_EM] * Q_em
+
+    # turbocharger shaft (3.17-3.18)
+    d[D_W_TC] = (P_t - P_c) / (P[P_J_TC] * w_tc)
+
+    y[Y_T_IM] = T_im
+    y[Y_T_EM] = T_em
+    y[Y_M_AIR] = m_e
+    y[Y_M_C] = m_c
+    y[Y_M_T] = m_t
+    y[Y_PI_C] = Pi_c
+    y[Y_PI_T] = Pi_t
+    y[Y_T_EXH] = T_exh
+    y[Y_T_C] = T_c
+    y[Y_T_AC] = T_ac
+    y[Y_ETA_C] = eta_c
+    y[Y_ETA_T] = eta_t
+    y[Y_P_C] = P_c
+    y[Y_P_T] = P_t
+    y[Y_COMP_OK] = 1.0 if ok else 0.0
+    y[Y_P_IM] = p_im
+    y[Y_P_EM] = p_em
+
+
+@njit(cache=True)
+def _read_nearest(buf, b, head, L, delay_steps):
+    """Sample of ring buffer ``b`` nearest to ``delay_steps`` before ``head`` (cycle events)."""
+    k = int(delay_steps + 0.5)
+    if k < 0:
+        k = 0
+    if k > L - 2:
+        k = L - 2
+    return buf[b, (head - k) % L]
+
+
+@njit(cache=True)
+def _read(buf, b, head, L, delay_steps):
+    """Linear interpolation in ring buffer ``b`` ``delay_steps`` (float) samples before ``head``."""
+    if delay_steps < 0.0:
+        delay_steps = 0.0
+    if delay_steps > L - 2:
+        delay_steps = L - 2.0
+    k = int(delay_steps)
+    f = delay_steps - k
+    i0 = (head - k) % L
+    i1 = (head - k - 1) % L
+    return buf[b, i0] * (1.0 - f) + buf[b, i1] * f
+
+
+@njit(cache=True)
+def lambda_from_fuel_fraction(f, AFR, lam_max):
+    """Lambda of a gas whose fuel mass fraction is ``f`` (burned or not), clipped to ``lam_max``."""
+    if f <= 1.0 / (1.0 + lam_max * AFR):
+        return lam_max
+    return (1.0 / f - 1.0) / AFR
+
+
+@njit(cache=True)
+def run(x, buf, head, P, T, EM, U, n_steps, dt, n_sub, Y, k0):
+    """Advance the plant ``n_steps`` steps of ``dt`` and record every ``n_sub``-th step.
+
+    Parameters
+    ----------
+    x : ndarray (N_X,)
+        State, updated in place.
+    buf : ndarray (N_B, L)
+        Delay ring buffers, updated in place.
+    head : int
+        Ring index of the newest sample.
+    P, T : ndarray
+        Parameters and packed compressor tables.
+    EM : ndarray (16,)
+        Discretised G_elm: ``Ad`` (9, row major), ``Bd`` (3), ``C`` (3), ``D`` (1).
+    U : ndarray (n_u, N_U)
+        Inputs; row ``min(i, n_u - 1)`` is held during step ``i``.
+    n_steps, n_sub : int
+        Steps to take; record the outputs of every ``n_sub``-th step (before it is taken).
+    dt : float
+        Step [s].
+    Y : ndarray (n_rec, N_Y)
+        Output rows, filled from row ``k0``.
+    k0 : int
+        First output row to fill.
+
+    Returns
+    -------
+    head : int
+        New ring index.
+    k : int
+        Next output row.
+    finite : bool
+        False if the state became non-finite (the run stops there).
+    """
+    L = buf.shape[1]
+    n_u = U.shape[0]
+    y = np.zeros(N_Y)
+    d = np.zeros(N_D)
+    k = k0
+    two_pi = 2.0 * math.pi
+    AFR = P[P_AFR]
+    lam_max = P[P_LAM_MAX]
+    x_res = P[P_X_R] / (1.0 - P[P_X_R])  # m_res / (m_e + m_f) (2.95)
+    H = P[P_H_LV]
+    for i in range(n_steps):
+        ui = i if i < n_u else n_u - 1
+        M_set_in = U[ui, U_M_SET]
+        cmd = U[ui, U_CMD]
+        w_set = U[ui, U_W_SET]
+        w_e = x[X_W_E]
+        w_abs = max(abs(w_e), 1.0)
+
+        # ---------------- delays that depend on the engine speed (2.97, 2.100-2.101)
+        tau_inj = P[P_INJ_DEG] * math.pi / 180.0 / w_abs  # injection -> power cycle (2.85)
+        tau_ieg = 3.0 * math.pi / w_abs  # induction -> exhaust, 540 deg crank (2.95-2.96)
+        tau_ind = 1.5 / (w_abs / two_pi * P[P_Z])  # inlet -> induction (2.101), omega_e in rev/s
+
+        # ---------------- ECU: governor, limits, fuel cut (Sec. 1.1, 2.1)
+        e_w = w_set - w_e
+        m_dem = P[P_KP] * e_w + x[X_GOV_I] - P[P_KA] * x[X_A_F]
+        m_max = (P[P_M_FL] + m_loss(P, w_abs)) * w_abs / (P[P_EW] * H)
+        # fuel cut (Sec. 2.1): above the set speed the ECU senses the acceleration of a load
+        # rejection (a_f > a_cut) and stops all injections until the acceleration has subsided
+        # (a_f < a_resume); the cut-out cylinders are then re-enabled over t_ramp, and the cut
+        # is re-armed t_rearm later.  The firing cylinders keep the governor's quantity, so the
+        # burning charge keeps its lambda while unfired cylinders pump air into the exhaust:
+        # the physical probe spikes, the in-cylinder lambda does not.
+        hold = x[X_CUT_HOLD] > 0.5
+        if hold:
+            if x[X_A_F] < P[P_A_RES]:
+                hold = False
+        elif x[X_REARM] <= 0.0 and x[X_A_F] > P[P_A_CUT] and w_e > w_set:
+            hold = True
+        if hold:
+            c_cut = 1.0
+        else:
+            c_cut = max(x[X_CUT] - dt / P[P_T_RAMP], 0.0)
+        cut = c_cut > 0.0
+        m_f = min(max(m_dem, 0.0), m_max)
+        p_im = x[X_P_IM]
+        T_im_now = p_im * P[P_V_IM] / (P[P_R_A] * x[X_M_IM])
+        m_e_now = eta_v(P, w_e) * P[P_V_D] * p_im * (w_e * 60.0 / two_pi) / (P[P_R_A] * T_im_now * 120.0)
+        if P[P_BOOST] > 0.5:
+            m_f = min(m_f, m_e_now / (AFR * P[P_LAM_LIM]))
+        if m_f < P[P_MF_MIN]:
+            m_f = 0.0
+        m_f_cyl = m_f  # quantity of a firing cylinder (total-flow equivalent)
+        m_f = (1.0 - c_cut) * m_f_cyl
+
+        # ---------------- write the undelayed signals, read the delayed ones
+        buf[B_MF, head] = m_f
+        buf[B_MF_CYL, head] = m_f_cyl
+        buf[B_ME, head] = m_e_now
+        m_f_burn = _read_nearest(buf, B_MF, head, L, tau_inj / dt)  # injection events, not blended
+        m_f_cyl_burn = _read_nearest(buf, B_MF_CYL, head, L, tau_inj / dt)
+        # duct and cooler transport delay of the charge-air temperature (2.98-2.99)
+        m_c_prev = max(x[X_M_C], 1e-3)
+        rho_ac = p_im / (P[P_R_A] * max(T_im_now, 200.0))
+        tau_ad = P[P_L_AD] * rho_ac * P[P_A_DUCT] / m_c_prev  # (2.98), c_3 = m_c / (rho A)
+        tau_ac = P[P_L_AC] * P[P_A_AC] * rho_ac / m_c_prev  # (2.99)
+        # the head slot of B_TAC still holds the oldest sample: read one step further back
+        T_ac_in = _read(buf, B_TAC, head, L, (tau_ad + tau_ac) / dt + 1.0)
+
+        air_path(x, P, T, T_ac_in, m_f_burn, y, d)
+        buf[B_TAC, head] = y[Y_T_AC]
+        m_e = y[Y_M_AIR]
+
+        # ---------------- torque: Willans with injection delay (2.85, 3.55-3.56)
+        M_e = P[P_EW] * m_f_burn * H / w_abs - m_loss(P, w_abs)
+
+        # ---------------- EM: G_elm (3.48) with power and torque rating
+        M_em_lin = EM[12] * x[X_EM0] + EM[13] * x[X_EM0 + 1] + EM[14] * x[X_EM0 + 2] + EM[15] * cmd
+        M_lim = min(P[P_M_EM_RATED], P[P_P_EM_RATED] / w_abs)
+        M_em = min(max(M_em_lin, -M_lim), M_lim)
+
+        # ---------------- water brake: fill-level plant under PI torque control (3.54)
+        if P[P_LOAD_LAW] > 0.5:
+            M_set = P[P_C_PROP] * w_e * w_e  # propeller law (Table 5.3)
+        else:
+            M_set = M_set_in
+        M_wb = x[X_H_WB] * P[P_C_FILL] * w_e * abs(w_e)
+        e_wb = M_set - M_wb
+        u_v = P[P_KP_WB] * e_wb + x[X_UI_WB]
+        sat = u_v > 1.0 or u_v < 0.0
+        u_v = min(max(u_v, 0.0), 1.0)
+
+        # ---------------- shaft (3.19)
+        dw_e = (M_e + M_em - M_wb) / P[P_J_E]
+
+        # ---------------- lambda: fresh charge (2.94), mixing with the residual gas (2.95-2.97)
+        m_air_burn = _read(buf, B_ME, head, L, tau_ind / dt)
+        lam_prev = _read(buf, B_LAM, head, L, tau_ieg / dt)
+        if m_f_burn > 0.0 and m_f_cyl_burn > 0.0:
+            lam_fc = min(m_air_burn / (m_f_cyl_burn * AFR), 1e3)
+            lam_cyl = (lam_prev * x_res + lam_fc) / (x_res + 1.0)
+            f_out = m_f_burn / (m_air_burn + m_f_burn)
+        else:  # no cylinder fires: no burning charge, lambda_cyl is held; the exhaust is air
+            lam_cyl = x[X_LAM_CYL]
+            f_out = 0.0
+        buf[B_LAM, head] = lam_cyl
+
+        # ---------------- exhaust gas composition, duct, probe, analysers (Sec. 2.1, 7.1)
+        f_em = x[X_F_EM]
+        lam_em = lambda_from_fuel_fraction(f_em, AFR, lam_max)
+        buf[B_LAM_EM, head] = lam_em
+        T_to = y[Y_T_EM] * (
+            1.0 - y[Y_ETA_T] * (1.0 - max(y[Y_PI_T], 1.0) ** (-(P[P_GAM_G] - 1.0) / P[P_GAM_G]))
+        )
+        rho_to = P[P_P_AMB] / (P[P_R_G] * T_to)
+        tau_duct = P[P_L_SENS] * P[P_A_EXH] * rho_to / max(y[Y_M_T], 1e-3)
+        lam_probe_in = _read(buf, B_LAM_EM, head, L, tau_duct / dt)
+        lam_for_maps = max(lam_em, 1.0)
+        nox_raw = max(P[P_NOX_K] / lam_for_maps + P[P_NOX_0], 0.0)
+        opa_raw = P[P_OPA_BIAS] + P[P_OPA_MAX] * math.exp(-(lam_for_maps - P[P_OPA_L0]) / P[P_OPA_S])
+        opa_raw = min(max(opa_raw, 0.0), 100.0)
+        buf[B_NOX, head] = nox_raw
+        buf[B_OPA, head] = opa_raw
+        nox_in = _read(buf, B_NOX, head, L, (P[P_NOX_DELAY] + tau_duct) / dt)
+        opa_in = _read(buf, B_OPA, head, L, (P[P_OPA_DELAY] + tau_duct) / dt)
+
+        # ---------------- record
+        if i % n_sub == 0 and k < Y.shape[0]:
+            y[Y_T] = x[X_T]
+            y[Y_N_E] = w_e
+            y[Y_N_TC] = x[X_W_TC]
+            y[Y_T_E] = M_e
+            y[Y_M_EM] = M_em
+            y[Y_M_WB] = M_wb
+            y[Y_M_SET] = M_set
+            y[Y_LAM_CYL] = lam_cyl
+            y[Y_LAM_EXH] = lambda_from_fuel_fraction(f_out, AFR, lam_max)
+            y[Y_LAM_S] = x[X_LAM_S]
+            y[Y_M_F] = m_f
+            y[Y_NOX] = x[X_NOX]
+            y[Y_OPA] = x[X_OPA]
+            y[Y_CUT] = c_cut
+            y[Y_CMD] = cmd
+            y[Y_W_SET] = w_set
+            y[Y_M_F_DEM] = m_dem
+            y[Y_DW_E] = dw_e
+            for j in range(N_Y):
+                Y[k, j] = y[j]
+            k += 1
+
+        # ---------------- integrate
+        x[X_W_E] = w_e + dt * dw_e
+        x[X_W_TC] = max(x[X_W_TC] + dt * d[D_W_TC], 10.0)
+        x[X_P_IM] = x[X_P_IM] + dt * d[D_P_IM]
+        x[X_M_IM] = x[X_M_IM] + dt * d[D_M_IM]
+        x[X_P_EM] = x[X_P_EM] + dt * d[D_P_EM]
+        x[X_M_EM] = x[X_M_EM] + dt * d[D_M_EM]
+        e0 = x[X_EM0]
+        e1 = x[X_EM0 + 1]
+        e2 = x[X_EM0 + 2]
+        x[X_EM0] = EM[0] * e0 + EM[1] * e1 + EM[2] * e2 + EM[9] * cmd
+        x[X_EM0 + 1] = EM[3] * e0 + EM[4] * e1 + EM[5] * e2 + EM[10] * cmd
+        x[X_EM0 + 2] = EM[6] * e0 + EM[7] * e1 + EM[8] * e2 + EM[11] * cmd
+        a_fill = 1.0 - math.exp(-dt / P[P_TAU_FILL])
+        x[X_H_WB] = x[X_H_WB] + a_fill * (u_v - x[X_H_WB])
+        if not sat:
+            x[X_UI_WB] = x[X_UI_WB] + dt * P[P_KI_WB] * e_wb
+        # integral with back-calculation tracking of the applied fuel (anti-windup, bumpless
+        # resumption after a fuel cut), clamped to the fuel range
+        # the integral tracks the applied fuel (back-calculation): at the limits, and during a
+        # fuel cut, where it re-initialises the governor to the lower load (bumpless resumption)
+        gi = x[X_GOV_I] + dt * (P[P_KI] * e_w + (m_f - m_dem) / P[P_T_TRACK])
+        x[X_GOV_I] = min(max(gi, 0.0), m_max)
+        a_a = 1.0 - math.exp(-dt / P[P_TAU_A])
+        x[X_A_F] = x[X_A_F] + a_a * (dw_e - x[X_A_F])
+        x[X_CUT] = c_cut
+        x[X_CUT_HOLD] = 1.0 if hold else 0.0
+        x[X_REARM] = P[P_T_REARM] if cut else max(x[X_REARM] - dt, 0.0)
+        m_in = m_e + m_f_burn
+        x[X_F_EM] = x[X_F_EM] + dt * m_in * (f_out - f_em) / x[X_M_EM]  # composition of the manifold
+        a_l = 1.0 - math.exp(-dt / P[P_TAU_LAM])
+        x[X_LAM_S] = x[X_LAM_S] + a_l * (lam_probe_in - x[X_LAM_S])
+        a_n = 1.0 - math.exp(-dt / P[P_TAU_NOX])
+        x[X_NOX] = x[X_NOX] + a_n * (nox_in - x[X_NOX])
+        a_o = 1.0 - math.exp(-dt / P[P_TAU_OPA])
+        x[X_OPA] = x[X_OPA] + a_o * (opa_in - x[X_OPA])
+        x[X_LAM_CYL] = lam_cyl
+        x[X_M_C] = y[Y_M_C]
+        x[X_ETA_C] = y[Y_ETA_C]
+        x[X_T] = x[X_T] + dt
+        head = (head + 1) % L
+        finite = True
+        for j in range(N_X):
+            if not math.isfinite(x[j]):
+                finite = False
+        if not finite or x[X_M_IM] <= 0.0 or x[X_M_EM] <= 0.0 or x[X_P_IM] <= 0.0 or x[X_P_EM] <= 0.0:
+            return head, k, False
+    return head, k, True
