@@ -23,7 +23,11 @@ import pytest
 
 
 def test_sil_over_can_matches_topic_only_sil():
-    if importlib.util.find_spec("lambda_plant_sim.plant") is None:
+    try:
+        spec = importlib.util.find_spec("lambda_plant_sim.plant")
+    except ModuleNotFoundError:
+        spec = None
+    if spec is None:
         pytest.skip(
             "needs the plant simulator's pure core (lambda_plant_sim, plant issue); recipe in the docstring"
         )
