@@ -1,0 +1,249 @@
+"""The thesis' λ-controller design problem (Sec. 5.8, 6.4; Fig. 6.8).
+
+Uncertain plant (Eqs. 5.49, 5.50)::
+
+    y = G_n (1 + W_G Δ_G) u + G_d_n (1 + W_Gd Δ_Gd) d        (λ deviation [-])
+
+with cmd ``u`` [V] and load torque ``d`` [N·m]. The controller sees the measured error
+``v = r − y − W_n n`` and returns ``u = K v``. Exogenous inputs ``w = [n, d, r]``, errors
+``z = [e_p, e_u]`` with ``e_p = W_p (r − y)`` and ``e_u = W_u u``. Pulling out the uncertainty gives
+the generalized plant ``P`` with
+
+* inputs  ``[w_G, w_Gd, n, d, r, u]`` (``w_G = Δ_G z_G``, ``w_Gd = Δ_Gd z_Gd``),
+* outputs ``[z_G, z_Gd, e_p, e_u, v]`` with ``z_G = W_G u``, ``z_Gd = W_Gd d``.
+
+This is derived from the block diagram, not copied from the printed Eq. 6.15, whose signs and
+factors are inconsistent (in 6.15 the uncertainty outputs enter λ without ``G_n``, ``G_d_n``);
+:func:`direct_closed_loop_response` computes ``F_zw`` directly from the perturbed transfer
+functions and a test checks the LFT against it. Up to the sign of the reference column of
+``e_p`` (the thesis uses ``y − r``), ``N22`` of this plant is Eq. 6.17.
+
+Weights: performance and command weights of Eq. 6.16 with Table 6.1. The thesis gives no noise
+weight; :func:`noise_weight` documents the default used here (λ measurement noise of 0.01 below
+2 rad/s rising to 0.1 above 20 rad/s, the order of the virtual sensor's high-frequency error).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+
+from .mu import full_block
+
+__all__ = [
+    "TABLE_6_1",
+    "DesignProblem",
+    "direct_closed_loop_response",
+    "generalized_plant",
+    "noise_weight",
+    "performance_weight",
+    "thesis_problem",
+]
+
+#: Table 6.1: parameters of Eq. 6.16 for the performance weight W_p and the command weight W_u.
+TABLE_6_1 = {
+    "W_p": {"A": 0.07, "M": 2.0, "omega_B": 0.17, "n": 1},
+    "W_u": {"A": 2.0, "M": 0.175, "omega_B": 2.0, "n": 1},
+}
+
+
+def performance_weight(A: float, M: float, omega_B: float, n: int = 1) -> ct.TransferFunction:
+    """Weight of Eq. 6.16, ``W(s) = (s/M^(1/n) + ω_B)^n / (s + ω_B A^(1/n))^n``.
+
+    Parameters
+    ----------
+    A : float
+        Value of ``1/W`` at low frequency.
+    M : float
+        Value of ``1/W`` at high frequency.
+    omega_B : float
+        Frequency [rad/s] where the asymptote crosses 1.
+    n : int
+        Roll-off order.
+
+    Returns
+    -------
+    control.TransferFunction
+    """
+    num = np.array([1.0 / M ** (1.0 / n), omega_B])
+    den = np.array([1.0, omega_B * A ** (1.0 / n)])
+    w = ct.tf(num, den)
+    return w**n if n > 1 else w
+
+
+def noise_weight(low: float = 0.01, high: float = 0.1, omega_low: float = 2.0) -> ct.TransferFunction:
+    """Noise weight ``W_n`` of the λ measurement (not given in the thesis; documented default).
+
+    ``W_n(s) = low · (s/ω_low + 1) / (s/(ω_low · high/low) + 1)``: ``low`` [-] below ``ω_low``,
+    ``high`` [-] above ``ω_low · high/low``.
+
+    Parameters
+    ----------
+    low, high : float
+        Noise magnitude (λ units) at low and high frequency.
+    omega_low : float
+        Corner frequency [rad/s] where the noise starts to rise.
+
+    Returns
+    -------
+    control.TransferFunction
+    """
+    omega_high = omega_low * high / low
+    return ct.tf([low / omega_low, low], [1.0 / omega_high, 1.0])
+
+
+@dataclass
+class DesignProblem:
+    """Generalized plant and block structures of a design.
+
+    Attributes
+    ----------
+    P : control.StateSpace
+        Generalized plant, inputs ``[w_Δ, w, u]``, outputs ``[z_Δ, z, v]``.
+    nmeas, ncon : int
+        Measurements and control inputs (last outputs / inputs of ``P``).
+    uncertainty : tuple of Block
+        Structure of Δ (here ``Δ_G``, ``Δ_Gd``: 1×1 complex).
+    performance : Block
+        Full complex performance block ``Δ_P`` (``n_w × n_z``).
+    weights : dict
+        The weights used (name → transfer function).
+    inputs, outputs : list of str
+        Signal names of ``P``.
+    """
+
+    P: ct.StateSpace
+    nmeas: int
+    ncon: int
+    uncertainty: tuple
+    performance: object
+    weights: dict = field(default_factory=dict)
+    inputs: list = field(default_factory=list)
+    outputs: list = field(default_factory=list)
+
+    @property
+    def rp_structure(self) -> tuple:
+        """Augmented structure ``diag(Δ, Δ_P)`` for robust performance (Eq. 6.13)."""
+        return (*self.uncertainty, self.performance)
+
+    @property
+    def n_delta(self) -> tuple[int, int]:
+        """(rows of z_Δ, columns of w_Δ) of the uncertainty channel."""
+        return sum(b.cols for b in self.uncertainty), sum(b.rows for b in self.uncertainty)
+
+
+def generalized_plant(G_n, G_d_n, W_G, W_Gd, W_p, W_u, W_n) -> ct.StateSpace:
+    """Generalized plant of Fig. 6.8 (see module docstring for the signal order).
+
+    Parameters
+    ----------
+    G_n, G_d_n : control.LTI
+        Nominal plant (u → λ) and disturbance model (d → λ), SISO.
+    W_G, W_Gd : control.LTI
+        Multiplicative uncertainty weights.
+    W_p, W_u, W_n : control.LTI
+        Performance, command and noise weights.
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs ``[w_G, w_Gd, n, d, r, u]``, outputs ``[z_G, z_Gd, e_p, e_u, v]``.
+    """
+    s = {
+        k: ct.ss(v)
+        for k, v in dict(G_n=G_n, G_d_n=G_d_n, W_G=W_G, W_Gd=W_Gd, W_p=W_p, W_u=W_u, W_n=W_n).items()
+    }
+    blocks = [
+        ct.ss(s["G_n"].A, s["G_n"].B, s["G_n"].C, s["G_n"].D, inputs="uG", outputs="yG", name="G_n"),
+        ct.ss(
+            s["G_d_n"].A, s["G_d_n"].B, s["G_d_n"].C, s["G_d_n"].D, inputs="dG", outputs="yd", name="G_d_n"
+        ),
+        ct.ss(s["W_G"].A, s["W_G"].B, s["W_G"].C, s["W_G"].D, inputs="u", outputs="z_G", name="W_G"),
+        ct.ss(s["W_Gd"].A, s["W_Gd"].B, s["W_Gd"].C, s["W_Gd"].D, inputs="d", outputs="z_Gd", name="W_Gd"),
+        ct.ss(s["W_p"].A, s["W_p"].B, s["W_p"].C, s["W_p"].D, inputs="e", outputs="e_p", name="W_p"),
+        ct.ss(s["W_u"].A, s["W_u"].B, s["W_u"].C, s["W_u"].D, inputs="u", outputs="e_u", name="W_u"),
+        ct.ss(s["W_n"].A, s["W_n"].B, s["W_n"].C, s["W_n"].D, inputs="n", outputs="nw", name="W_n"),
+        ct.summing_junction(["u", "w_G"], "uG", name="sum_u"),
+        ct.summing_junction(["d", "w_Gd"], "dG", name="sum_d"),
+        ct.summing_junction(["yG", "yd"], "y", name="sum_y"),
+        ct.summing_junction(["r", "-y"], "e", name="sum_e"),
+        ct.summing_junction(["e", "-nw"], "v", name="sum_v"),
+    ]
+    P = ct.interconnect(
+        blocks,
+        inplist=["w_G", "w_Gd", "n", "d", "r", "u"],
+        outlist=["z_G", "z_Gd", "e_p", "e_u", "v"],
+        name="P",
+    )
+    return ct.ss(P.A, P.B, P.C, P.D)
+
+
+def thesis_problem(G_n, G_d_n, W_G, W_Gd, *, W_p=None, W_u=None, W_n=None) -> DesignProblem:
+    """Design problem of Sec. 6.4 with Table 6.1 weights unless others are given.
+
+    Parameters
+    ----------
+    G_n, G_d_n : control.LTI
+        Nominal plant and disturbance model.
+    W_G, W_Gd : control.LTI
+        Multiplicative uncertainty weights (Eqs. 5.49, 5.50).
+    W_p, W_u, W_n : control.LTI, optional
+        Weights (default: Eq. 6.16 with Table 6.1, and :func:`noise_weight`).
+
+    Returns
+    -------
+    DesignProblem
+    """
+    W_p = performance_weight(**TABLE_6_1["W_p"]) if W_p is None else W_p
+    W_u = performance_weight(**TABLE_6_1["W_u"]) if W_u is None else W_u
+    W_n = noise_weight() if W_n is None else W_n
+    P = generalized_plant(G_n, G_d_n, W_G, W_Gd, W_p, W_u, W_n)
+    return DesignProblem(
+        P=P,
+        nmeas=1,
+        ncon=1,
+        uncertainty=(full_block(1), full_block(1)),
+        performance=full_block(3, 2),
+        weights={"W_G": W_G, "W_Gd": W_Gd, "W_p": W_p, "W_u": W_u, "W_n": W_n},
+        inputs=["w_G", "w_Gd", "n", "d", "r", "u"],
+        outputs=["z_G", "z_Gd", "e_p", "e_u", "v"],
+    )
+
+
+def direct_closed_loop_response(G_n, G_d_n, W_G, W_Gd, W_p, W_u, W_n, K, delta_G, delta_Gd, omega):
+    """``F_zw(jω)`` of the perturbed loop computed directly from the transfer functions.
+
+    With ``G = G_n (1 + W_G δ_G)``, ``G_d = G_d_n (1 + W_Gd δ_Gd)``, ``S = 1/(1 + G K)``::
+
+        F_zw = [[ W_p G K S W_n,  −W_p S G_d,  W_p S ],
+                [−W_u K S W_n,   −W_u K S G_d,  W_u K S]]     for w = [n, d, r].
+
+    Parameters
+    ----------
+    G_n, G_d_n, W_G, W_Gd, W_p, W_u, W_n, K : control.LTI
+        Plant, weights and controller (``u = K (r − y_m)``).
+    delta_G, delta_Gd : complex or array_like
+        Perturbation values (constants or per-frequency values).
+    omega : array_like
+        Frequencies [rad/s].
+
+    Returns
+    -------
+    ndarray
+        ``(2, 3, len(omega))`` complex.
+    """
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+
+    def fr(sys):
+        return np.asarray(ct.ss(sys)(1j * omega, squeeze=False)).reshape(-1)
+
+    g, gd, wg, wgd, wp, wu, wn, k = (fr(x) for x in (G_n, G_d_n, W_G, W_Gd, W_p, W_u, W_n, K))
+    G = g * (1 + wg * delta_G)
+    Gd = gd * (1 + wgd * delta_Gd)
+    S = 1.0 / (1.0 + G * k)
+    out = np.empty((2, 3, omega.size), dtype=complex)
+    out[0] = [wp * G * k * S * wn, -wp * S * Gd, wp * S]
+    out[1] = [-wu * k * S * wn, -wu * k * S * Gd, wu * k * S]
+    return out
