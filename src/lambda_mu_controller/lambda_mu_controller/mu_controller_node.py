@@ -286,7 +286,8 @@ class MuControllerNode(LifecycleNode):
 
     def _report(self, core: ControllerCore, t: float, lam, lam_ref, cmd: float) -> None:
         st = core.status
-        key = (st.level, st.mode, st.message if st.level != OK else "", st.saturated)
+        # the reason without its changing figures (ages, hold progress) decides "changed"
+        key = (st.level, st.mode, st.message.split(" (")[0].split(":")[0], st.saturated)
         changed = key != self._last_diag
         if not changed and t - self._last_diag_t < 0.5:
             return
