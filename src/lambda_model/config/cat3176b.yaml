@@ -143,7 +143,7 @@ sensors:
   nox_0: 0.0          # ppm
   opacity_max: 60.0   # %, opacity = bias + max*exp(-(lambda - lambda0)/scale) (Fig. 1.1 PM trend)
   opacity_lambda0: 1.0
-  opacity_scale: 0.35
+  opacity_scale: 0.6 
   opacity_bias: 0.5   # %, analogue meter bias [T] Sec. 7.1
   sigma_N_e: 0.1      # rad/s (1 rpm)
   sigma_N_tc: 5.0     # rad/s (50 rpm)
