@@ -1,9 +1,20 @@
 """Packaging of lambda_mu_controller (ament_python)."""
 
+import os
 import xml.etree.ElementTree as ET
-from glob import glob
 
 from setuptools import find_packages, setup
+
+
+def _data_tree(top):
+    """Install every file under ``top/`` (sub-folders kept) into ``share/PACKAGE/top``."""
+    out = []
+    for d, _, files in sorted(os.walk(top)):
+        keep = sorted(os.path.join(d, f) for f in files if f != ".gitkeep")
+        if keep:
+            out.append((os.path.join("share", PACKAGE, d), keep))
+    return out
+
 
 PACKAGE = "lambda_mu_controller"
 
@@ -14,8 +25,9 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", [f for f in glob("config/*") if not f.endswith(".gitkeep")]),
-    ],
+    ]
+    + _data_tree("config")
+    + _data_tree("launch"),
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="lambda-testbed developers",
