@@ -280,6 +280,7 @@ class RecorderNode(Node):
 
         def callback(data: bytes, topic=topic) -> None:
             self._on_message(topic, data)
+            self._drain(topic)
 
         try:
             sub = self.create_subscription(cls, topic, callback, qos, raw=True, event_callbacks=events)
@@ -298,6 +299,27 @@ class RecorderNode(Node):
             for topic in list(self._subs):
                 self._unsubscribe(topic)
         self.discover()
+
+    def _drain(self, topic: str, limit: int = 1000) -> None:
+        """Take the messages already queued on a subscription without a round through the executor.
+
+        rclpy rebuilds its wait set for every callback, which caps a Python recorder at a few
+        thousand messages per second; taking the backlog here (rclpy's ``handle.take_message``,
+        what the executor itself calls) removes that overhead under load.
+        """
+        entry = self._subs.get(topic)
+        if entry is None:
+            return
+        sub = entry[0]
+        try:
+            for _ in range(limit):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    return
+                self._on_message(topic, taken[0])
+        except Exception:  # destroyed meanwhile, or an rclpy without this API: the executor takes over
+            return
 
     def _on_lost(self, status) -> None:
         self._lost += int(status.total_count_change)
