@@ -1,28 +1,284 @@
-"""Virtual lambda sensor (thesis Ch. 2, Sec. 4.5): ROS node (skeleton until its issue fills it in)."""
+"""Virtual lambda sensor node (thesis Ch. 2, Sec. 4.5): topics and parameters onto the pure cores.
+
+Subscribes ``JOINT_STATES`` (joints ``engine``: velocity N_e [rad/s], effort T_e [N*m];
+``turbocharger``: velocity N_tc [rad/s]), ``INTAKE_PRESSURE`` [Pa] and ``INTAKE_TEMPERATURE``
+[degC]; every ``1 / publish_rate_hz`` (node clock, sim time with ``use_sim_time``) it feeds the
+newest inputs to the selected estimator (``estimator``: ``four_input`` or ``ntc_only``) and
+publishes ``LAMBDA_VIRTUAL``, ``VIRTUAL_ETA_V``, ``VIRTUAL_AIR_FLOW``, ``VIRTUAL_FUEL_FLOW``.
+
+Fail safe: an input older than ``stale_timeout_s`` (STALE), a message stamped before the
+previous one of its topic, a non-finite value or a rejected sample (ERROR) publishes nothing;
+the reason is in the ``estimate`` diagnostic.  Parameters are validated in a parameter callback
+(rejected with the reason, the old value kept); an accepted change rebuilds the estimator.
+A missing or invalid parameter file leaves the node up with an ERROR diagnostic.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import sys
 
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
-from lambda_common.diagnostics import OK, DiagnosticsPublisher
+from lambda_common import contract
+from lambda_common.diagnostics import ERROR, OK, STALE, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
+from lambda_virtual_sensor.config import RANGES, EstimatorConfig, validate_config
+
+ESTIMATORS = ("four_input", "ntc_only")
+_KELVIN = 273.15
 
 
 class VirtualSensorNode(Node):
     """Virtual lambda sensor (thesis Ch. 2, Sec. 4.5).
 
-    Declares its parameters and publishes diagnostics; the behaviour lands with its issue.
+    Parameters (ROS)
+    ----------------
+    estimator : str
+        ``four_input`` (N_e, N_tc, p_im, T_e) or ``ntc_only`` (N_e, N_tc).
+    publish_rate_hz : float
+        Estimator and publication rate (1-1000 Hz).
+    stale_timeout_s : float
+        Largest accepted input age (0.005-10 s).
+    parameter_file : str
+        lambda_model parameter YAML ("" = the package default).
+    use_T_im : bool
+        Use the measured manifold temperature in the air flow (2.8); else the cooler model.
+    g_p, omega_f, gamma, P0, P_min, eta_v_min, eta_v_max, eta_v0, tau_derivative, tau_fuel,
+    J_w, m_f_min, lambda_max, tau_ntc : float
+        :class:`lambda_virtual_sensor.config.EstimatorConfig`.
     """
 
     def __init__(self, **kwargs):
         super().__init__("virtual_sensor", **kwargs)
         self.declare_parameter("estimator", "four_input")
         self.declare_parameter("publish_rate_hz", 100.0)
+        self.declare_parameter("stale_timeout_s", 0.2)
+        self.declare_parameter("parameter_file", "")
+        self.declare_parameter("use_T_im", True)
+        defaults = EstimatorConfig()
+        for f in dataclasses.fields(EstimatorConfig):
+            self.declare_parameter(f.name, float(getattr(defaults, f.name)))
         self.diagnostics = DiagnosticsPublisher(self)
-        self.diagnostics.set("node", OK, "started")
-        self.get_logger().info("virtual_sensor started")
+        msg_f64 = contract.msg_class(contract.LAMBDA_VIRTUAL)
+        self._pub = {
+            t.name: self.create_publisher(msg_f64, t.name, contract.qos_profile(t))
+            for t in (
+                contract.LAMBDA_VIRTUAL,
+                contract.VIRTUAL_ETA_V,
+                contract.VIRTUAL_AIR_FLOW,
+                contract.VIRTUAL_FUEL_FLOW,
+            )
+        }
+        self._Float64 = msg_f64
+        # newest inputs: name -> (value, stamp [s], receive time [s])
+        self._inputs: dict[str, tuple[float, float, float]] = {}
+        self._fault: str = ""  # input fault latched until the next good message of that topic
+        self._faults: dict[str, str] = {}
+        self.create_subscription(
+            contract.msg_class(contract.JOINT_STATES),
+            contract.JOINT_STATES.name,
+            self._on_joints,
+            contract.qos_profile(contract.JOINT_STATES),
+        )
+        self.create_subscription(
+            contract.msg_class(contract.INTAKE_PRESSURE),
+            contract.INTAKE_PRESSURE.name,
+            self._on_pressure,
+            contract.qos_profile(contract.INTAKE_PRESSURE),
+        )
+        self.create_subscription(
+            contract.msg_class(contract.INTAKE_TEMPERATURE),
+            contract.INTAKE_TEMPERATURE.name,
+            self._on_temperature,
+            contract.qos_profile(contract.INTAKE_TEMPERATURE),
+        )
+        self.params_model = None
+        self.estimator = None
+        self.published = 0
+        self._timer = None
+        self._build()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._make_timer(float(self.get_parameter("publish_rate_hz").value))
+        self.get_logger().info(f"virtual_sensor started (estimator {self.get_parameter('estimator').value})")
+
+    # ------------------------------------------------------------------ configuration
+    def _config(self, overrides: dict | None = None) -> EstimatorConfig:
+        vals = {f.name: self.get_parameter(f.name).value for f in dataclasses.fields(EstimatorConfig)}
+        vals.update(overrides or {})
+        return EstimatorConfig(**{k: float(v) for k, v in vals.items()})
+
+    def _build(self, overrides: dict | None = None) -> None:
+        """(Re)build the estimator from the current parameters; problems go to diagnostics."""
+        ov = overrides or {}
+        try:
+            if self.params_model is None or "parameter_file" in ov:
+                from lambda_model.parameters import load_parameters
+
+                path = ov.get("parameter_file", self.get_parameter("parameter_file").value)
+                self.params_model = load_parameters(path or None)
+            name = ov.get("estimator", self.get_parameter("estimator").value)
+            cfg = self._config({k: v for k, v in ov.items() if k in RANGES})
+            if name == "ntc_only":
+                from lambda_virtual_sensor.ntc_only import NtcOnlyEstimator
+
+                self.estimator = NtcOnlyEstimator(self.params_model, cfg)
+            else:
+                from lambda_virtual_sensor.four_input import FourInputEstimator
+
+                self.estimator = FourInputEstimator(self.params_model, cfg)
+            self.diagnostics.set("configuration", OK, f"estimator {name}", estimator=name)
+        except Exception as exc:  # missing/invalid parameter file: stay up, say why
+            self.estimator = None
+            self.diagnostics.set("configuration", ERROR, f"cannot build the estimator: {exc}")
+            self.get_logger().error(f"cannot build the estimator: {exc}")
+
+    def _make_timer(self, rate_hz: float) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        self._timer = self.create_timer(1.0 / rate_hz, self._on_timer)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        reasons = []
+        for name, v in changes.items():
+            if name == "estimator" and v not in ESTIMATORS:
+                reasons.append(f"estimator: value {v!r} not in {ESTIMATORS}")
+            elif name == "publish_rate_hz" and not (_is_num(v) and 1.0 <= v <= 1000.0):
+                reasons.append(f"publish_rate_hz: value {v!r} outside [1, 1000] Hz")
+            elif name == "stale_timeout_s" and not (_is_num(v) and 0.005 <= v <= 10.0):
+                reasons.append(f"stale_timeout_s: value {v!r} outside [0.005, 10] s")
+            elif name == "parameter_file" and not isinstance(v, str):
+                reasons.append(f"parameter_file: value {v!r} is not a string")
+            elif name == "use_T_im" and not isinstance(v, bool):
+                reasons.append(f"use_T_im: value {v!r} is not a boolean")
+            elif name in RANGES and not _is_num(v):
+                reasons.append(f"{name}: value {v!r} is not a number")
+        if not reasons:
+            try:
+                cfg = self._config({k: v for k, v in changes.items() if k in RANGES})
+                reasons += validate_config(cfg)
+            except (TypeError, ValueError) as exc:
+                reasons.append(str(exc))
+        if not reasons and "parameter_file" in changes:
+            try:
+                from lambda_model.parameters import load_parameters
+
+                load_parameters(changes["parameter_file"] or None)
+            except Exception as exc:
+                reasons.append(f"parameter_file: {exc}")
+        if reasons:
+            return SetParametersResult(successful=False, reason="; ".join(reasons))
+        if "publish_rate_hz" in changes:
+            self._make_timer(float(changes["publish_rate_hz"]))
+        if any(k in changes for k in ("estimator", "parameter_file", *RANGES)):
+            self._build(changes)
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ inputs
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _store(self, topic: str, name: str, value: float, stamp) -> None:
+        now = self._now()
+        t = stamp.sec + stamp.nanosec * 1e-9
+        if t == 0.0:
+            t = now  # unstamped message: its receive time
+        old = self._inputs.get(name)
+        if not math.isfinite(value):
+            self._faults[topic] = f"non-finite {name} = {value!r} on {topic}"
+            return
+        if old is not None and t < old[1]:
+            self._faults[topic] = f"out-of-order {topic}: stamp {t:.6f} s before the previous {old[1]:.6f} s"
+            return
+        self._faults.pop(topic, None)
+        self._inputs[name] = (float(value), t, now)
+
+    def _on_joints(self, msg) -> None:
+        topic = contract.JOINT_STATES.name
+        try:
+            names = list(msg.name)
+            found = {}
+            for joint, field, key in (
+                (contract.JOINT_ENGINE, "velocity", "N_e"),
+                (contract.JOINT_ENGINE, "effort", "T_e"),
+                (contract.JOINT_TURBOCHARGER, "velocity", "N_tc"),
+            ):
+                if joint in names:
+                    arr = getattr(msg, field)
+                    i = names.index(joint)
+                    if i < len(arr):
+                        found[key] = float(arr[i])
+            for key, v in found.items():
+                self._store(topic, key, v, msg.header.stamp)
+        except Exception as exc:  # malformed message: never crash
+            self._faults[topic] = f"malformed {topic}: {exc}"
+
+    def _on_pressure(self, msg) -> None:
+        self._store(contract.INTAKE_PRESSURE.name, "p_im", float(msg.fluid_pressure), msg.header.stamp)
+
+    def _on_temperature(self, msg) -> None:
+        self._store(
+            contract.INTAKE_TEMPERATURE.name, "T_im", float(msg.temperature) + _KELVIN, msg.header.stamp
+        )
+
+    # ------------------------------------------------------------------ estimator cycle
+    def _required(self) -> tuple[str, ...]:
+        if self.get_parameter("estimator").value == "ntc_only":
+            return ("N_e", "N_tc")
+        return ("N_e", "N_tc", "p_im", "T_e")
+
+    def _on_timer(self) -> None:
+        if self.estimator is None:
+            self.diagnostics.set("estimate", ERROR, "no estimator (see configuration)")
+            return
+        if self._faults:
+            self.diagnostics.set("estimate", ERROR, "; ".join(sorted(self._faults.values())))
+            return
+        now = self._now()
+        timeout = float(self.get_parameter("stale_timeout_s").value)
+        missing = [k for k in self._required() if k not in self._inputs]
+        if missing:
+            self.diagnostics.set("estimate", STALE, f"waiting for inputs {missing}")
+            return
+        stale = {k: now - self._inputs[k][2] for k in self._required() if now - self._inputs[k][2] > timeout}
+        if stale:
+            ages = ", ".join(f"{k} {a:.3f} s" for k, a in stale.items())
+            self.diagnostics.set("estimate", STALE, f"stale inputs (age > {timeout} s): {ages}")
+            return
+        v = {k: val[0] for k, val in self._inputs.items()}
+        T_im = v.get("T_im") if self.get_parameter("use_T_im").value else None
+        if T_im is not None and now - self._inputs["T_im"][2] > timeout:
+            T_im = None  # the temperature is optional: fall back to the cooler model
+        last_t = getattr(self.estimator, "_t", None)
+        if last_t is not None and now < last_t:  # clock jumped back (sim restart): start over
+            self.estimator.reset()
+        est = self.estimator.update(now, v["N_e"], v["N_tc"], v.get("p_im"), v.get("T_e"), T_im)
+        if not est.valid:
+            self.diagnostics.set("estimate", ERROR, f"estimate invalid: {est.reason}")
+            return
+        for topic, value in (
+            (contract.LAMBDA_VIRTUAL, est.lambda_),
+            (contract.VIRTUAL_ETA_V, est.eta_v),
+            (contract.VIRTUAL_AIR_FLOW, est.m_air),
+            (contract.VIRTUAL_FUEL_FLOW, est.m_f),
+        ):
+            self._pub[topic.name].publish(self._Float64(data=float(value)))
+        self.published += 1
+        level = OK if not est.reason else WARN
+        self.diagnostics.set(
+            "estimate",
+            level,
+            est.reason or "ok",
+            **{"lambda": f"{est.lambda_:.3f}", "eta_v": f"{est.eta_v:.3f}", "m_f": f"{est.m_f:.5f}"},
+        )
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def main(args=None) -> int:
