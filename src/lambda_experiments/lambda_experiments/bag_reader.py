@@ -9,8 +9,9 @@ Examples
 --------
 >>> from lambda_experiments import bag_reader as br
 >>> info = br.bag_info("bags/exp1")  # doctest: +SKIP
->>> info.topics["/lambda/virtual"].count  # doctest: +SKIP
->>> for m in br.iter_messages(["bags/exp1"], topics=["/lambda/virtual"]):  # doctest: +SKIP
+>>> from lambda_common.contract import LAMBDA_VIRTUAL
+>>> info.topics[LAMBDA_VIRTUAL.name].count  # doctest: +SKIP
+>>> for m in br.iter_messages(["bags/exp1"], topics=[LAMBDA_VIRTUAL.name]):  # doctest: +SKIP
 ...     print(m.timestamp_ns, m.topic)
 """
 
