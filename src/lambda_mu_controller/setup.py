@@ -35,6 +35,9 @@ setup(
     description=ET.parse("package.xml").findtext("description").strip(),
     license="Apache-2.0",
     entry_points={
-        "console_scripts": ["mu_controller = lambda_mu_controller.mu_controller_node:main"],
+        "console_scripts": [
+            "mu_controller = lambda_mu_controller.mu_controller_node:main",
+            "synth = lambda_mu_controller.synth_cli:main",
+        ],
     },
 )
