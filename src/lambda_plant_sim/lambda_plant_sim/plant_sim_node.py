@@ -237,16 +237,26 @@ class PlantSimNode(Node):
         self.diagnostics.set("plant", OK, "running", t_sim=0.0)
         return True
 
-    def _make_timer(self) -> None:
+    def _timing(self, overrides: dict | None = None) -> dict:
+        v = {n: self._p(n) for n in _RETIME}
+        v.update({k: val for k, val in (overrides or {}).items() if k in _RETIME})
+        return v
+
+    def _make_timer(self, overrides: dict | None = None) -> None:
+        """(Re)create the wall timer; ``overrides`` are parameter values not yet set."""
+        v = self._timing(overrides)
+        self._timing_now = v
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
         self._last_tick = None
-        if self._p("lockstep"):
+        self._periods = []
+        self._missed = 0
+        if v["lockstep"]:
             return
-        period = 1.0 / float(self._p("publish_rate_hz"))
-        if self._p("accelerated"):
-            period /= float(self._p("rate_factor"))
+        period = 1.0 / float(v["publish_rate_hz"])
+        if v["accelerated"]:
+            period /= float(v["rate_factor"])
         # wall-clock timer in every mode: the simulator is the source of /clock
         from rclpy.clock import Clock, ClockType
 
@@ -272,16 +282,8 @@ class PlantSimNode(Node):
             if not self._build_plant(overrides):
                 return SetParametersResult(successful=False, reason=self._config_error or "plant not built")
         if names & _RETIME:
-            # applied after the parameters are set (they are read back in _make_timer)
-            self._timer_after_set = self.create_timer(0.0, self._apply_retime)
+            self._make_timer({p.name: p.value for p in params})
         return SetParametersResult(successful=True)
-
-    def _apply_retime(self) -> None:
-        t = getattr(self, "_timer_after_set", None)
-        if t is not None:
-            self.destroy_timer(t)
-            self._timer_after_set = None
-        self._make_timer()
 
     # ------------------------------------------------------------------ inputs
     def _accept(self, name: str, value: float, lo: float, hi: float) -> float | None:
@@ -343,9 +345,10 @@ class PlantSimNode(Node):
         now = time.monotonic()
         n = 1
         if self._last_tick is not None:
-            period = 1.0 / float(self._p("publish_rate_hz"))
-            if self._p("accelerated"):
-                period /= float(self._p("rate_factor"))
+            v = self._timing_now
+            period = 1.0 / float(v["publish_rate_hz"])
+            if v["accelerated"]:
+                period /= float(v["rate_factor"])
             elapsed = now - self._last_tick
             self._periods.append(elapsed)
             if len(self._periods) > 100000:
@@ -377,7 +380,7 @@ class PlantSimNode(Node):
             if plant is None or self._halted:
                 return False
             self._check_stale()
-            dt = float(n_periods) / float(self._p("publish_rate_hz"))
+            dt = float(n_periods) / float(self._timing_now["publish_rate_hz"])
             try:
                 y = plant.step(dt)
             except FloatingPointError:
@@ -394,7 +397,7 @@ class PlantSimNode(Node):
                 self.get_logger().error("plant state became non-finite; publication stopped")
                 return False
             self._publish(y)
-            if self._period_count % max(int(self._p("publish_rate_hz")), 1) == 0:
+            if self._period_count % max(int(self._timing_now["publish_rate_hz"]), 1) == 0:
                 self.diagnostics.set(
                     "plant",
                     OK,
@@ -408,7 +411,7 @@ class PlantSimNode(Node):
             return True
 
     def _stamp(self, t_sim: float):
-        if self._p("accelerated") or self._p("lockstep"):
+        if self._timing_now["accelerated"] or self._timing_now["lockstep"]:
             from builtin_interfaces.msg import Time
 
             sec = int(math.floor(t_sim))
@@ -421,7 +424,7 @@ class PlantSimNode(Node):
         from std_msgs.msg import Float64
 
         stamp = self._stamp(y["t"])
-        if self._p("accelerated") or self._p("lockstep"):
+        if self._timing_now["accelerated"] or self._timing_now["lockstep"]:
             self._pub["clock"].publish(Clock(clock=stamp))
         s = self.plant.params.sensors
         js = JointState()
@@ -458,9 +461,10 @@ class PlantSimNode(Node):
         import numpy as np
 
         per = np.asarray(self._periods, dtype=float)
-        nominal = 1.0 / float(self._p("publish_rate_hz"))
-        if self._p("accelerated"):
-            nominal /= float(self._p("rate_factor"))
+        v = self._timing_now
+        nominal = 1.0 / float(v["publish_rate_hz"])
+        if v["accelerated"]:
+            nominal /= float(v["rate_factor"])
         jit = np.abs(per - nominal) if per.size else np.zeros(1)
         return {
             "periods": int(per.size),
