@@ -138,6 +138,7 @@ class CanGatewayNode(Node):
             self.declare_parameter(name, default)
         self.diagnostics = DiagnosticsPublisher(self, period_s=float(self._p("diagnostics_period")))
         self.core: GatewayCore | None = None
+        self._closing = False
         self._joint_cache: dict[str, float] = {}
         self._pubs = {}
         self._last_levels: dict[str, int] = {}
@@ -154,7 +155,7 @@ class CanGatewayNode(Node):
             self.diagnostics.set("configuration", OK, "parameters valid")
             self._make_core(db, bus_factory)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._check_timer = self.create_timer(0.05, self._check)
+        self._check_timer = self.create_timer(0.1, self._check)
         self.get_logger().info(
             f"can_gateway started: {self._p('interface')} {self._p('channel')}"
             f" ({'running' if self.core else 'waiting for a valid configuration'})"
@@ -206,8 +207,14 @@ class CanGatewayNode(Node):
         self.core.start()
 
     def _log(self, level: str, text: str) -> None:
+        # one call site per severity: rclpy refuses to change the severity of a call site
         logger = self.get_logger()
-        {"info": logger.info, "warn": logger.warning, "error": logger.error}.get(level, logger.info)(text)
+        if level == "error":
+            logger.error(text)
+        elif level == "warn":
+            logger.warning(text)
+        else:
+            logger.info(text)
 
     # ----------------------------------------------------------------- parameters
     def _on_set_parameters(self, params) -> SetParametersResult:
@@ -303,11 +310,20 @@ class CanGatewayNode(Node):
         self.diagnostics.set(component, level, message, **values)
         if self._last_levels.get(component) != level:
             if self._last_levels.get(component) is not None:
-                log = self.get_logger().info if level == OK else self.get_logger().warning
-                log(f"{component}: {message}")
+                if level == OK:
+                    self.get_logger().info(f"{component}: {message}")
+                else:
+                    self.get_logger().warning(f"{component}: {message}")
             self._last_levels[component] = level
 
     def _check(self) -> None:
+        try:
+            self._check_once()
+        except Exception as exc:  # a timer callback racing destroy_node must not raise into the executor
+            if not self._closing:
+                self.get_logger().error(f"diagnostics check failed: {exc}")
+
+    def _check_once(self) -> None:
         core = self.core
         if core is None:
             return
@@ -354,6 +370,7 @@ class CanGatewayNode(Node):
 
     def destroy_node(self):
         """Send a last zero EM command, close the bus, then destroy the node."""
+        self._closing = True
         if self.core is not None:
             self.core.stop(send_zero=True)
             self.core = None

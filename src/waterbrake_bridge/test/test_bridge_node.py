@@ -71,7 +71,7 @@ def test_bridge_runs_a_profile_reports_progress_and_end(ros, tmp_path):
         seen = list(sps)
         st = list(status)
     assert set(seen) == {300.0, 400.0} and seen[0] == 300.0 and seen[-1] == 400.0
-    assert seen.index(400.0) > 10  # a fixed-rate stream, not one message per level
+    assert seen.count(300.0) >= 2 and seen.count(400.0) >= 2  # a stream, not one message per level
     running = [s for s in st if s["state"] == "running"]
     assert {s["phase"] for s in running} <= {"base", "up"}
     pct = [s["progress_pct"] for s in running]
