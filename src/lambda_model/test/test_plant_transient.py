@@ -107,3 +107,19 @@ def test_boost_limiter_keeps_lambda_above_its_limit(p):
     assert free["lambda_cyl"].min() < 1.6
     assert lim["lambda_cyl"].min() > 1.6 - 0.05
     assert lim["N_e"].min() < free["N_e"].min()  # limited fuel: deeper speed dip
+
+
+def test_water_brake_loop_matches_its_linearisation(p):
+    import control
+
+    from lambda_model import waterbrake
+
+    w = 1600.0 * RPM
+    G_wb = waterbrake.closed_loop(p, w)
+    assert control.dcgain(G_wb) == pytest.approx(1.0)
+    assert all(pole.real < 0 for pole in control.poles(G_wb))
+    # small step: the non-linear plant (fill level, speed held by the governor) follows G_wb
+    r = simulate(p, Schedule.steps([0.0, 0.5], [300.0, 310.0]), 2.5, dt_out_s=0.005, noise=False)
+    t = r["t"][r["t"] >= 0.5] - 0.5
+    _, y_lin = control.forced_response(G_wb, T=t, U=np.full_like(t, 10.0))
+    np.testing.assert_allclose(r["M_brake"][r["t"] >= 0.5] - 300.0, y_lin, atol=1.0)

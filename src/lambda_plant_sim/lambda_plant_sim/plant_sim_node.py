@@ -146,6 +146,7 @@ class PlantSimNode(Node):
         self._last_cmd_wall: float | None = None
         self._stale = False
         self._halted = False
+        self._out_of_map = False
         self._make_publishers()
         self._make_subscriptions()
         self._build_plant()
@@ -397,7 +398,13 @@ class PlantSimNode(Node):
                 self.get_logger().error("plant state became non-finite; publication stopped")
                 return False
             self._publish(y)
-            if self._period_count % max(int(self._timing_now["publish_rate_hz"]), 1) == 0:
+            in_map = bool(y["compressor_in_map"])
+            if not in_map and not self._out_of_map:
+                self.diagnostics.set(
+                    "plant", WARN, "compressor outside its map (flow clamped)", t_sim=plant.time
+                )
+            self._out_of_map = not in_map
+            if in_map and self._period_count % max(int(self._timing_now["publish_rate_hz"]), 1) == 0:
                 self.diagnostics.set(
                     "plant",
                     OK,
