@@ -32,31 +32,42 @@ class LowPass:
     ----------
     tau : float
         Time constant [s]; 0 passes the input through.
+    ramp : bool
+        Exact for inputs varying linearly between samples (first-order hold) instead of held
+        (zero-order hold); no half-sample lag on ramps.
     """
 
-    def __init__(self, tau: float):
+    def __init__(self, tau: float, ramp: bool = False):
         if not (math.isfinite(tau) and tau >= 0.0):
             raise ValueError(f"tau: value {tau!r} must be finite and >= 0")
         self.tau = float(tau)
+        self.ramp = bool(ramp)
         self.y: float | None = None
         self._t: float | None = None
+        self._x: float | None = None
 
     def reset(self, value: float | None = None, t: float | None = None) -> None:
         """Forget the state (or set it to ``value`` at time ``t``)."""
         self.y = value
         self._t = t if value is not None else None
+        self._x = value
 
     def update(self, t: float, x: float) -> float:
         """Filter sample ``x`` taken at ``t`` [s]; the first sample initialises the state."""
         if self.y is None or self._t is None:
-            self.y, self._t = float(x), float(t)
+            self.y, self._t, self._x = float(x), float(t), float(x)
             return self.y
         h = t - self._t
         if h < 0.0:
             raise ValueError(f"time went back: {t} < {self._t}")
         self._t = float(t)
+        x_old, self._x = self._x, float(x)
         if self.tau <= 0.0:
             self.y = float(x)
+        elif self.ramp and h > 0.0 and x_old is not None:
+            e = math.exp(-h / self.tau)
+            s = (x - x_old) / h  # y = x - s tau is the particular solution for a ramp
+            self.y = x - s * self.tau + (self.y - (x_old - s * self.tau)) * e
         else:
             a = 1.0 - math.exp(-h / self.tau)
             self.y += a * (x - self.y)
@@ -77,7 +88,7 @@ class FilteredDerivative:
     def __init__(self, tau: float):
         if not (math.isfinite(tau) and tau > 0.0):
             raise ValueError(f"tau: value {tau!r} must be finite and > 0")
-        self._lp = LowPass(tau)
+        self._lp = LowPass(tau, ramp=True)
         self.tau = float(tau)
         self.y = 0.0
 

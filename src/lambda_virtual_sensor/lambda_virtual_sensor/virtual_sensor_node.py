@@ -182,20 +182,25 @@ class VirtualSensorNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _store(self, topic: str, name: str, value: float, stamp) -> None:
+    def _store(self, topic: str, values: dict[str, float], stamp) -> None:
+        """Keep the values of one message, or latch a fault for its topic (until a good one)."""
         now = self._now()
         t = stamp.sec + stamp.nanosec * 1e-9
         if t == 0.0:
             t = now  # unstamped message: its receive time
-        old = self._inputs.get(name)
-        if not math.isfinite(value):
-            self._faults[topic] = f"non-finite {name} = {value!r} on {topic}"
-            return
-        if old is not None and t < old[1]:
-            self._faults[topic] = f"out-of-order {topic}: stamp {t:.6f} s before the previous {old[1]:.6f} s"
-            return
+        for name, value in values.items():
+            if not math.isfinite(value):
+                self._faults[topic] = f"non-finite {name} = {value!r} on {topic}"
+                return
+            old = self._inputs.get(name)
+            if old is not None and t < old[1]:
+                self._faults[topic] = (
+                    f"out-of-order {topic}: stamp {t:.6f} s before the previous {old[1]:.6f} s"
+                )
+                return
         self._faults.pop(topic, None)
-        self._inputs[name] = (float(value), t, now)
+        for name, value in values.items():
+            self._inputs[name] = (float(value), t, now)
 
     def _on_joints(self, msg) -> None:
         topic = contract.JOINT_STATES.name
@@ -212,18 +217,16 @@ class VirtualSensorNode(Node):
                     i = names.index(joint)
                     if i < len(arr):
                         found[key] = float(arr[i])
-            for key, v in found.items():
-                self._store(topic, key, v, msg.header.stamp)
+            self._store(topic, found, msg.header.stamp)
         except Exception as exc:  # malformed message: never crash
             self._faults[topic] = f"malformed {topic}: {exc}"
 
     def _on_pressure(self, msg) -> None:
-        self._store(contract.INTAKE_PRESSURE.name, "p_im", float(msg.fluid_pressure), msg.header.stamp)
+        self._store(contract.INTAKE_PRESSURE.name, {"p_im": float(msg.fluid_pressure)}, msg.header.stamp)
 
     def _on_temperature(self, msg) -> None:
-        self._store(
-            contract.INTAKE_TEMPERATURE.name, "T_im", float(msg.temperature) + _KELVIN, msg.header.stamp
-        )
+        T_im = float(msg.temperature) + _KELVIN
+        self._store(contract.INTAKE_TEMPERATURE.name, {"T_im": T_im}, msg.header.stamp)
 
     # ------------------------------------------------------------------ estimator cycle
     def _required(self) -> tuple[str, ...]:

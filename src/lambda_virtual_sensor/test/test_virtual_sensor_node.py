@@ -1,0 +1,107 @@
+"""Node contract: publishes on good inputs; stale, out-of-order or NaN inputs -> nothing + diagnostic."""
+
+from __future__ import annotations
+
+import math
+import time
+
+from lambda_common import contract
+from lambda_common.diagnostics import ERROR, STALE
+from lambda_virtual_sensor.virtual_sensor_node import VirtualSensorNode
+
+
+def test_node_gates_bad_inputs(ros):
+    from builtin_interfaces.msg import Time
+    from rclpy.parameter import Parameter
+
+    node = ros.add(VirtualSensorNode(context=ros.context))
+    src = ros.node("vs_test_source")
+    JS = contract.msg_class(contract.JOINT_STATES)
+    FP = contract.msg_class(contract.INTAKE_PRESSURE)
+    TM = contract.msg_class(contract.INTAKE_TEMPERATURE)
+    pub_js = src.create_publisher(JS, contract.JOINT_STATES.name, contract.qos_profile(contract.JOINT_STATES))
+    pub_p = src.create_publisher(
+        FP, contract.INTAKE_PRESSURE.name, contract.qos_profile(contract.INTAKE_PRESSURE)
+    )
+    pub_t = src.create_publisher(
+        TM, contract.INTAKE_TEMPERATURE.name, contract.qos_profile(contract.INTAKE_TEMPERATURE)
+    )
+    got = []
+    src.create_subscription(
+        contract.msg_class(contract.LAMBDA_VIRTUAL),
+        contract.LAMBDA_VIRTUAL.name,
+        lambda m: got.append(m.data),
+        contract.qos_profile(contract.LAMBDA_VIRTUAL),
+    )
+    stamp_s = [1000.0]
+
+    def send(N_e=167.55, T_e=300.0, N_tc=3149.0, p_im=145100.0, T_im_C=33.5, dt=0.01):
+        stamp_s[0] += dt
+        st = Time(sec=int(stamp_s[0]), nanosec=int((stamp_s[0] % 1.0) * 1e9))
+        js = JS()
+        js.header.stamp = st
+        js.name = [contract.JOINT_ENGINE, contract.JOINT_TURBOCHARGER]
+        js.velocity = [N_e, N_tc]
+        js.effort = [T_e, 0.0]
+        pub_js.publish(js)
+        p = FP()
+        p.header.stamp = st
+        p.fluid_pressure = p_im
+        pub_p.publish(p)
+        t = TM()
+        t.header.stamp = st
+        t.temperature = T_im_C
+        pub_t.publish(t)
+
+    def feed(seconds, **kw):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            send(**kw)
+            time.sleep(0.01)
+
+    # good inputs: lambda near the plant's 300 N*m value (4.0)
+    feed(1.0)
+    assert ros.wait_for(lambda: len(got) > 10, 5.0)
+    assert 3.0 < got[-1] < 5.0, got[-1]
+    assert node.diagnostics.get("estimate")[0] in (0, 1)
+
+    # NaN torque: nothing published, ERROR
+    feed(0.3, T_e=math.nan)
+    n0 = len(got)
+    feed(0.3, T_e=math.nan)
+    assert len(got) <= n0 + 1
+    lvl, msg, _ = node.diagnostics.get("estimate")
+    assert lvl == ERROR and "non-finite" in msg
+
+    # recovery
+    feed(0.5)
+    assert ros.wait_for(lambda: node.diagnostics.get("estimate")[0] in (0, 1), 3.0)
+
+    # out-of-order stamps: ERROR, nothing published
+    stamp_s[0] -= 5.0
+    feed(0.3)
+    n0 = len(got)
+    stamp_s[0] -= 5.0
+    feed(0.3)
+    assert len(got) <= n0 + 1
+    lvl, msg, _ = node.diagnostics.get("estimate")
+    assert lvl == ERROR and "out-of-order" in msg
+
+    # stale: stop sending (out-of-order latch cleared by a good message first)
+    stamp_s[0] += 100.0
+    feed(0.3)
+    time.sleep(0.5)
+    n0 = len(got)
+    time.sleep(0.5)
+    assert len(got) == n0
+    lvl, msg, _ = node.diagnostics.get("estimate")
+    assert lvl == STALE and "stale" in msg
+
+    # parameter validation: rejected with a reason, old value kept
+    res = node.set_parameters([Parameter("eta_v_min", value=1.3)])[0]
+    assert not res.successful and "eta_v_min" in res.reason
+    assert node.get_parameter("eta_v_min").value == 0.5
+    res = node.set_parameters([Parameter("estimator", value="bogus")])[0]
+    assert not res.successful and "estimator" in res.reason
+    res = node.set_parameters([Parameter("tau_fuel", value=0.2)])[0]
+    assert res.successful
