@@ -44,6 +44,7 @@ __all__ = [
     "HARD_LIMIT_V",
     "METADATA_KEYS",
     "REFERENCE_SOURCES",
+    "REFERENCE_TORQUE_INPUTS",
     "UNIT_CIRCLE_TOL",
     "ControllerParams",
     "flatten_ros_params",
@@ -55,6 +56,8 @@ __all__ = [
 CONTROLLER_TYPES = ("state_space", "pi", "none")
 FEEDBACK_SOURCES = ("virtual", "physical")
 REFERENCE_SOURCES = ("topic", "constant", "map")
+#: What addresses the map's torque axis: the torque demand (brake set-point) or the engine torque.
+REFERENCE_TORQUE_INPUTS = ("demand", "engine")
 METADATA_KEYS = (
     "gamma",
     "mu_rp_peak",
@@ -99,6 +102,7 @@ DEFAULTS: Mapping[str, object] = {
     "reference.source": "constant",
     "reference.value": 1.5,
     "reference.map_file": "",
+    "reference.torque_input": "demand",
     "stale_timeout_s": 0.25,
     "recovery_hold_s": 1.0,
     "anti_windup": "back_calculation",
@@ -136,6 +140,10 @@ class ControllerParams:
         Constant λ_ref [-].
     reference_map_file : str
         YAML map λ_ref(T_ice, N_e) (:mod:`lambda_mu_controller.reference_map`).
+    reference_torque_input : str
+        Torque that addresses the map: ``demand`` (T_ice^opt of Sec. 6.3; without the static
+        optimiser the whole torque demand, i.e. the water-brake set-point) or ``engine`` (the
+        measured engine torque).
     stale_timeout_s, recovery_hold_s : float
         Data-age limit and recovery hold time [s].
     anti_windup : str
@@ -170,6 +178,7 @@ class ControllerParams:
     anti_windup: str
     autostart: bool
     metadata: dict = field(default_factory=dict)
+    reference_torque_input: str = "demand"
 
     @property
     def nx(self) -> int:
@@ -259,6 +268,7 @@ def load_params(values: Mapping[str, object]) -> tuple[ControllerParams | None, 
     aw = _as_choice("anti_windup", v["anti_windup"], ANTI_WINDUP_METHODS, reasons)
     fb = _as_choice("feedback_topic", v["feedback_topic"], FEEDBACK_SOURCES, reasons)
     rs = _as_choice("reference.source", v["reference.source"], REFERENCE_SOURCES, reasons)
+    rti = _as_choice("reference.torque_input", v["reference.torque_input"], REFERENCE_TORQUE_INPUTS, reasons)
     f = {
         name: _as_float(name, v[name], reasons)
         for name in (
@@ -312,6 +322,7 @@ def load_params(values: Mapping[str, object]) -> tuple[ControllerParams | None, 
         anti_windup=aw,
         autostart=bool(autostart),
         metadata=metadata,
+        reference_torque_input=rti,
     )
     reasons += validate(params)
     return (None, reasons) if reasons else (params, [])

@@ -11,8 +11,14 @@ does the process' SIGINT/SIGTERM path.
 Topics (all from :mod:`lambda_common.contract`): feedback λ from ``LAMBDA_VIRTUAL``
 (``feedback_topic: virtual``) or ``EXHAUST_LAMBDA`` (``physical``); λ_ref from
 ``LAMBDA_REFERENCE`` (``reference.source: topic``), a constant, or the map λ_ref(T_ice, N_e)
-addressed by the ``engine`` joint of ``JOINT_STATES`` (effort = T_ice [N·m], velocity =
-N_e [rad/s]); output ``EM_COMMAND`` [V] and ``DIAGNOSTICS``.
+addressed by N_e (velocity of the ``engine`` joint of ``JOINT_STATES`` [rad/s]) and a torque:
+with ``reference.torque_input: demand`` (default) the torque demand T_ice^opt of Sec. 6.3, which
+without the static optimiser is the whole demand, the water-brake set-point
+``WATERBRAKE_TORQUE_SETPOINT`` [N·m]; with ``engine`` the measured engine torque (joint effort).
+The demand is what the thesis means: addressed by the measured engine torque, EM assist would
+lower T_ice, raise λ_ref and ask for more assist. The λ_ref in use is published on
+``LAMBDA_REFERENCE`` (unless it comes from that topic). Output ``EM_COMMAND`` [V] and
+``DIAGNOSTICS``.
 
 Parameter changes while *inactive*/*active* pass through ``add_on_set_parameters_callback``:
 the complete candidate set is validated and either rejected with the reasons (the running
@@ -64,6 +70,7 @@ _DESCRIPTIONS = {
     "reference.source": "topic | constant | map",
     "reference.value": "constant lambda_ref [-]",
     "reference.map_file": "YAML map lambda_ref(T_ice [N*m], N_e [rad/s]) (thesis Sec. 6.3)",
+    "reference.torque_input": "demand (brake set-point, T_ice^opt without an optimiser) | engine (measured)",
     "stale_timeout_s": "feedback/reference older than this [s] -> safe ramp to 0 V + ERROR",
     "recovery_hold_s": "valid data needed for this long [s] before control resumes",
     "anti_windup": "back_calculation | conditional | reset | none",
@@ -112,6 +119,13 @@ class MuControllerNode(LifecycleNode):
             contract.EM_COMMAND.name,
             contract.qos_profile(contract.EM_COMMAND),
         )
+        ref_t = contract.LAMBDA_REFERENCE
+        self._ref_pub = self.create_publisher(
+            contract.msg_class(ref_t), ref_t.name, contract.qos_profile(ref_t)
+        )
+        self._torque_input: str | None = None
+        self._torque_demand: float | None = None
+        self._publish_reference = False
         self._core: ControllerCore | None = None
         self._reference: ReferenceSelector | None = None
         self._subs: list = []
@@ -200,6 +214,9 @@ class MuControllerNode(LifecycleNode):
             self.destroy_subscription(sub)
         self._subs = []
         self._feedback = (None, None)
+        self._torque_input = params.reference_torque_input if params.reference_source == "map" else None
+        self._torque_demand: float | None = None
+        self._publish_reference = params.reference_source != "topic"
         fb = contract.LAMBDA_VIRTUAL if params.feedback_topic == "virtual" else contract.EXHAUST_LAMBDA
         self._subs.append(
             self.create_subscription(
@@ -220,6 +237,13 @@ class MuControllerNode(LifecycleNode):
                     contract.msg_class(js), js.name, self._on_joint_states, contract.qos_profile(js)
                 )
             )
+            if params.reference_torque_input == "demand":
+                sp = contract.WATERBRAKE_TORQUE_SETPOINT
+                self._subs.append(
+                    self.create_subscription(
+                        contract.msg_class(sp), sp.name, self._on_torque_demand, contract.qos_profile(sp)
+                    )
+                )
 
     def _on_feedback(self, msg) -> None:
         self._feedback = (float(msg.data), self._now_s())
@@ -229,6 +253,9 @@ class MuControllerNode(LifecycleNode):
         if ref is not None:
             ref.update_topic(float(msg.data), self._now_s())
 
+    def _on_torque_demand(self, msg) -> None:
+        self._torque_demand = float(msg.data)  # N*m; held: the set-point changes in steps
+
     def _on_joint_states(self, msg) -> None:
         ref = self._reference
         try:
@@ -236,8 +263,13 @@ class MuControllerNode(LifecycleNode):
             T_ice, N_e = float(msg.effort[i]), float(msg.velocity[i])  # N*m, rad/s
         except (ValueError, IndexError):
             return  # no engine joint in this message: the reference goes stale
-        if ref is not None:
-            ref.update_operating_point(T_ice, N_e, self._now_s())
+        if ref is None:
+            return
+        if self._torque_input == "demand":
+            if self._torque_demand is None:
+                return  # no demand yet: the reference stays missing (stale)
+            T_ice = self._torque_demand
+        ref.update_operating_point(T_ice, N_e, self._now_s())
 
     def _start_timer(self, period_s: float) -> None:
         if self._timer is not None:
@@ -282,6 +314,8 @@ class MuControllerNode(LifecycleNode):
             lam_ref, t_ref = ref.current(t)
             cmd = core.step(lam, lam_ref, t, t_meas, t_ref)
             self.publish_command(cmd)
+            if self._publish_reference and lam_ref is not None and math.isfinite(lam_ref):
+                self._ref_pub.publish(contract.msg_class(contract.LAMBDA_REFERENCE)(data=float(lam_ref)))
             self._report(core, t, lam, lam_ref, cmd)
 
     def _report(self, core: ControllerCore, t: float, lam, lam_ref, cmd: float) -> None:

@@ -260,6 +260,7 @@ def test_physical_feedback_topic_and_map_reference(ros):
         feedback_topic="physical",
         reference__source="map",
         reference__map_file=str(CONFIG / "lambda_ref_map_example.yaml"),
+        reference__torque_input="engine",
         stale_timeout_s=0.5,
     )
     node, probe = _start(ros, values)
@@ -276,6 +277,41 @@ def test_physical_feedback_topic_and_map_reference(ros):
         js_pub.publish(js)
         probe.step(1, lam=2.9, source="virtual")
     assert node.core.status.level == ERROR and "feedback stale" in node.core.status.message
+
+
+def test_map_reference_is_addressed_by_the_torque_demand_and_published(ros):
+    """Sec. 6.3: lambda_ref(T_ice^opt, N_e) with T_ice^opt = the demand (brake set-point), not the
+    measured engine torque (which EM assist lowers); the lambda_ref in use goes out on /lambda/reference."""
+    from lambda_mu_controller.reference_map import load_reference_map
+
+    ref_map = load_reference_map(CONFIG / "lambda_ref_map_example.yaml")
+    values = _example(
+        scaling__output=5.0,
+        reference__source="map",
+        reference__map_file=str(CONFIG / "lambda_ref_map_example.yaml"),
+        stale_timeout_s=0.5,
+    )
+    node, probe = _start(ros, values)
+    refs = []
+    ref_t = contract.LAMBDA_REFERENCE
+    probe.node.create_subscription(
+        contract.msg_class(ref_t), ref_t.name, lambda m: refs.append(m.data), contract.qos_profile(ref_t)
+    )
+    js_t, sp_t = contract.JOINT_STATES, contract.WATERBRAKE_TORQUE_SETPOINT
+    js_pub = probe.node.create_publisher(contract.msg_class(js_t), js_t.name, contract.qos_profile(js_t))
+    sp_pub = probe.node.create_publisher(contract.msg_class(sp_t), sp_t.name, contract.qos_profile(sp_t))
+    assert probe.transition("configure") and probe.transition("activate")
+    N_e = 1600 * 2 * math.pi / 60
+    # the engine delivers 250 N*m (EM assisting) while the demand is 400 N*m
+    js = contract.msg_class(js_t)(name=["engine"], velocity=[N_e], effort=[250.0])
+    for _ in range(40):
+        sp_pub.publish(contract.msg_class(sp_t)(data=400.0))
+        js_pub.publish(js)
+        probe.step(1, lam=2.5)
+    assert node.core.status.level == 0, node.core.status
+    assert ros.wait_for(lambda: len(refs) > 5, 5.0)
+    assert refs[-1] == pytest.approx(ref_map(400.0, N_e), rel=1e-12)
+    assert refs[-1] != pytest.approx(ref_map(250.0, N_e), rel=1e-6)
 
 
 def test_synth_metadata_of_any_type_loads(ros):
