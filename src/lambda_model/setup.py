@@ -35,6 +35,6 @@ setup(
     description=ET.parse("package.xml").findtext("description").strip(),
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": ["design_model = lambda_model.design_model_cli:main"],
     },
 )
