@@ -39,6 +39,7 @@ engine:
   x_cv: 0.5           # share of constant-volume combustion (3.1); ASSUMPTION (W&E order)
   inj_to_pc_deg: 180.0  # deg crank, injection -> power stroke (2.85); ASSUMPTION (half a revolution)
   M_full_load: 2000.0   # N*m, fuel limit; ASSUMPTION (448 kW @ 2300 rpm is 1860 N*m [N]; peak torque higher)
+  q_min: 1.0e-6       # kg (1 mg) smallest injection; demands below it inject nothing; ASSUMPTION
 
 willans:              # (2.84) regression at 1600 rpm, Fig. 2.5 (values not printed in [T])
   ew: 0.44            # ASSUMPTION in the [N] range (indicated efficiency ~0.43 W&E)

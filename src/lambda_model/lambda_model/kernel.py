@@ -150,7 +150,7 @@ P_OPA_MAX = 72
 P_OPA_L0 = 73
 P_OPA_S = 74
 P_OPA_BIAS = 75
-P_MF_MIN = 76  # smallest injectable fuel flow per cylinder-event rate [kg/s]
+P_Q_MIN = 76  # smallest injectable fuel quantity per injection [kg]
 P_T_TRACK = 77  # governor anti-windup tracking time [s]
 P_T_RAMP = 78  # cut-out ramp-in time after a fuel cut [s]
 P_T_REARM = 79  # lock-out before the next fuel cut [s]
@@ -565,7 +565,7 @@ def run(x, buf, head, P, T, EM, U, n_steps, dt, n_sub, Y, k0):
         m_e_now = eta_v(P, w_e) * P[P_V_D] * p_im * (w_e * 60.0 / two_pi) / (P[P_R_A] * T_im_now * 120.0)
         if P[P_BOOST] > 0.5:
             m_f = min(m_f, m_e_now / (AFR * P[P_LAM_LIM]))
-        if m_f < P[P_MF_MIN]:
+        if m_f < P[P_Q_MIN] * P[P_Z] * w_abs / (4.0 * math.pi):  # below the smallest injection
             m_f = 0.0
         m_f_cyl = m_f  # quantity of a firing cylinder (total-flow equivalent)
         m_f = (1.0 - c_cut) * m_f_cyl

@@ -154,6 +154,7 @@ class Engine:
     x_cv: float = _f(0.0, 1.0, "1", "constant-volume share of heat release (3.1)")
     inj_to_pc_deg: float = _f(0.0, 720.0, "deg crank", "injection to power-cycle delay (2.85)")
     M_full_load: float = _f(100.0, 5000.0, "N*m", "full-load torque (fuel limit)")
+    q_min: float = _f(0.0, 1e-4, "kg", "smallest injectable quantity per injection")
 
     @property
     def V_d(self) -> float:

@@ -147,7 +147,7 @@ def pack_parameters(params, uncertainty: Uncertainty = NOMINAL, load_law: str = 
         s.opacity_scale,
         s.opacity_bias,
     )
-    P[K.P_MF_MIN] = 1e-6  # kg/s: below ~0.01 mg per injection nothing is injected
+    P[K.P_Q_MIN] = e.q_min
     return P
 
 

@@ -248,7 +248,9 @@ class PlantSimNode(Node):
         v = self._timing(overrides)
         self._timing_now = v
         if self._timer is not None:
-            self.destroy_timer(self._timer)
+            # cancel, not destroy: this may run outside the executor's thread (parameter
+            # callback) while the executor waits on the timer; the node destroys it at the end
+            self._timer.cancel()
             self._timer = None
         self._last_tick = None
         self._periods = []

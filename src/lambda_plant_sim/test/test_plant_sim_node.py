@@ -99,7 +99,18 @@ def test_brake_setpoint_and_em_command_drive_the_plant(ros):
     assert y["T_e"] == pytest.approx(300.0, rel=0.02)
 
 
+def _finite_msg(m) -> bool:
+    vals = []
+    for f in ("data", "fluid_pressure", "temperature", "variance"):
+        if hasattr(m, f):
+            vals.append(getattr(m, f))
+    for f in ("position", "velocity", "effort"):
+        vals.extend(getattr(m, f, []))
+    return all(math.isfinite(v) for v in vals)
+
+
 def test_bad_commands_are_ignored_or_clamped_with_warn(ros):
+    sink = _Sink(ros, [t for t in TB if t is not contract.CLOCK])
     node = _node(ros, lockstep=True)
     cmd = _publisher(ros, contract.EM_COMMAND)
     speed = _publisher(ros, contract.ENGINE_SPEED_SETPOINT)
@@ -113,7 +124,17 @@ def test_bad_commands_are_ignored_or_clamped_with_warn(ros):
     assert "clamped" in node.diagnostics.get("inputs")[1]
     speed.publish(_float(1.0e6))
     assert ros.wait_for(lambda: node.plant.inputs["N_e_set"] == pytest.approx(2300 * RPM), 5.0)
-    assert node.advance(10)
+    brake = _publisher(ros, contract.WATERBRAKE_TORQUE_SETPOINT)
+    ros.wait_for(lambda: node.count_publishers(contract.WATERBRAKE_TORQUE_SETPOINT.name) > 0, 5.0)
+    brake.publish(_float(float("inf")))
+    brake.publish(_float(1.0e7))  # far beyond what engine + EM can carry: the engine lugs down
+    assert ros.wait_for(lambda: node.plant.inputs["M_brake_set"] == node.plant.params.waterbrake.M_max, 5.0)
+    for _ in range(300):  # 30 s of abuse, in lock-step
+        assert node.advance(10)
+    ros.wait_for(lambda: False, 0.5)
+    assert len(sink[contract.JOINT_STATES]) >= 50  # keep-last 50: a burst may drop older ones
+    for name, msgs in sink.msgs.items():
+        assert all(_finite_msg(m) for m in msgs), name
 
 
 def test_non_finite_state_stops_publication_with_error(ros):
