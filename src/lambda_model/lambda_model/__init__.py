@@ -26,7 +26,19 @@ Electric motor -- :mod:`lambda_model.em` (Eq. 3.48)
     ``g_elm(p)`` (python-control TF), ``dc_gain(p)`` (2443 N*m/V), ``hankel_singular_values(p)``,
     ``torque_limit(p, omega_e)``.
 
-Fuel -- :mod:`lambda_model.fuel`: ``afr_stoichiometric(C%, H%)`` (2.91-2.93).
+Water brake -- :mod:`lambda_model.waterbrake` (Eq. 3.54): the documented fill-level + PI model,
+    ``closed_loop(p, omega_e)`` (linearised ``G_wb(s)``), ``plant_gain(p, omega_e)``.
+
+Fuel -- :mod:`lambda_model.fuel`: ``afr_stoichiometric(C%, H%)`` (2.91-2.93),
+    ``o2_volume_fraction(lam, C%, H%)`` (wet exhaust O2 of a lean flame).
+
+ECU (in the kernel): PI speed governor (``ecu.K_p, K_i``; integral with back-calculation
+tracking ``T_track``), full-load and optional smoke (boost) limiter, and the fuel cut of
+Sec. 2.1: above the set speed an acceleration > ``a_cut`` stops all injections until it falls
+below ``a_resume``, then the cut-out cylinders are re-enabled over ``t_ramp`` (re-armed after
+``t_rearm``).  Firing cylinders keep the governor's quantity, so ``lambda_cyl`` (the burning
+charge) does not spike while ``lambda_exh``/``lambda_sensor`` (the exhaust, with the air of the
+unfired cylinders) do.  Demands below ``engine.q_min`` per injection inject nothing.
 
 Plant -- :mod:`lambda_model.plant`
     ``plant = HybridPlant(p, uncertainty=Uncertainty(delta_ew=0., delta_pml=0.,

@@ -29,9 +29,7 @@ def fuel_composition(carbon_pct: float, hydrogen_pct: float, M_C: float = 12.011
     return a, b, b / a
 
 
-def afr_stoichiometric(
-    carbon_pct: float, hydrogen_pct: float, M_C: float = 12.011, M_H: float = 1.008
-) -> float:
+def afr_stoichiometric(carbon_pct: float, hydrogen_pct: float, M_C: float = 12.011, M_H: float = 1.008) -> float:
     """Stoichiometric air-to-fuel ratio AFR_st (Eq. 2.93).
 
     ``AFR_st = 34.56 (4 + y) / (12.011 + 1.008 y)`` with ``y = b/a`` from the fuel analysis;
@@ -56,3 +54,33 @@ def afr_stoichiometric(
     """
     _, _, y = fuel_composition(carbon_pct, hydrogen_pct, M_C, M_H)
     return 34.56 * (4.0 + y) / (M_C + M_H * y)
+
+
+def o2_volume_fraction(lam, carbon_pct: float, hydrogen_pct: float, M_C: float = 12.011, M_H: float = 1.008):
+    """Oxygen mole (volume) fraction of the wet exhaust of a lean C_aH_b flame at ``lam``.
+
+    Per kg of fuel the products are ``a`` CO2, ``b/2`` H2O, ``(lam - 1)(a + b/4)`` O2 and
+    ``3.76 lam (a + b/4)`` N2 (air as 21 % O2 / 79 % N2), so the fraction rises from 0 at
+    ``lam = 1`` to 0.21 for pure air (``lam -> inf``).
+
+    Parameters
+    ----------
+    lam : float or array_like
+        Lambda of the exhaust gas (>= 1 for a meaningful result; clipped at 1).
+    carbon_pct, hydrogen_pct : float
+        Fuel mass fractions [%] (Table 2.1).
+    M_C, M_H : float
+        Molar masses [kg/kmol].
+
+    Returns
+    -------
+    float or ndarray
+        O2 mole fraction [-] (multiply by 100 for vol-%).
+    """
+    import numpy as np
+
+    a, b, _ = fuel_composition(carbon_pct, hydrogen_pct, M_C, M_H)
+    o = a + b / 4.0  # kmol O2 per kg fuel at stoichiometry
+    L = np.maximum(np.asarray(lam, dtype=float), 1.0)
+    x = (L - 1.0) * o / (a + b / 2.0 + (L - 1.0) * o + 3.76 * L * o)
+    return float(x) if x.ndim == 0 else x

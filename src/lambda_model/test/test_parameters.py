@@ -101,3 +101,13 @@ def test_replace_validates():
     assert q.turbine.eta_t_max == 0.7 and p.turbine.eta_t_max != 0.7
     with pytest.raises(ParameterError, match=r"turbine\.eta_t_max"):
         p.replace("turbine", eta_t_max=2.0)
+
+
+def test_exhaust_oxygen_from_lambda():
+    from lambda_model.fuel import o2_volume_fraction
+
+    assert o2_volume_fraction(1.0, 86.624, 13.37) == 0.0
+    assert o2_volume_fraction(1e9, 86.624, 13.37) == pytest.approx(1 / 4.76, rel=1e-6)  # air
+    x2 = o2_volume_fraction(2.0, 86.624, 13.37)
+    assert 0.09 < x2 < 0.11  # ~10 % O2 at lambda 2 (diesel, wet)
+    assert o2_volume_fraction(3.0, 86.624, 13.37) > x2

@@ -3,7 +3,8 @@
 The node integrates :class:`lambda_model.plant.HybridPlant` (the physics has no ROS in it) and
 maps it onto the topic contract: it subscribes the EM command, the water-brake set-point and
 the governor set speed, and publishes the test-bed topics (joint states, intake pressure and
-temperature, exhaust lambda/NOx/opacity, brake torque), the ``/sim/...`` truth and diagnostics.
+temperature, exhaust lambda/O2/NOx/opacity, brake torque), the ``/sim/...`` truth and diagnostics.
+The O2 reading is the wet O2 fraction of a lean C_aH_b exhaust at the probe's lambda.
 
 Modes
 -----
@@ -179,6 +180,7 @@ class PlantSimNode(Node):
             "lambda": pub(c.EXHAUST_LAMBDA),
             "nox": pub(c.EXHAUST_NOX),
             "opacity": pub(c.EXHAUST_OPACITY),
+            "o2": pub(c.EXHAUST_O2),
             "brake": pub(c.WATERBRAKE_TORQUE),
             "sim_lambda": pub(c.SIM_LAMBDA_CYLINDER),
             "sim_fuel": pub(c.SIM_FUEL_FLOW),
@@ -219,9 +221,7 @@ class PlantSimNode(Node):
                 dt=float(v["integration_step_s"]),
                 load_law=str(v["load_law"]),
             )
-            plant.steady_state(
-                float(v["initial_speed_rpm"]), float(v["initial_torque_nm"]), float(v["initial_cmd_v"])
-            )
+            plant.steady_state(float(v["initial_speed_rpm"]), float(v["initial_torque_nm"]), float(v["initial_cmd_v"]))
         except (ParameterError, SteadyStateError, FileNotFoundError, ValueError, OSError) as exc:
             with self._lock:
                 self.plant = None
@@ -295,9 +295,7 @@ class PlantSimNode(Node):
             return None
         if value < lo or value > hi:
             clamped = min(max(value, lo), hi)
-            self.diagnostics.set(
-                "inputs", WARN, f"{name}: value {value!r} clamped to {clamped!r} ([{lo}, {hi}])"
-            )
+            self.diagnostics.set("inputs", WARN, f"{name}: value {value!r} clamped to {clamped!r} ([{lo}, {hi}])")
             return clamped
         if not self._stale:
             self.diagnostics.set("inputs", OK, "inputs in range")
@@ -320,9 +318,7 @@ class PlantSimNode(Node):
         with self._lock:
             if self.plant is None:
                 return
-            v = self._accept(
-                "brake set-point [N*m]", float(msg.data), 0.0, self.plant.params.waterbrake.M_max
-            )
+            v = self._accept("brake set-point [N*m]", float(msg.data), 0.0, self.plant.params.waterbrake.M_max)
             if v is not None:
                 self.plant.set_inputs(M_brake_set=v)
 
@@ -402,9 +398,7 @@ class PlantSimNode(Node):
             self._publish(y)
             in_map = bool(y["compressor_in_map"])
             if not in_map and not self._out_of_map:
-                self.diagnostics.set(
-                    "plant", WARN, "compressor outside its map (flow clamped)", t_sim=plant.time
-                )
+                self.diagnostics.set("plant", WARN, "compressor outside its map (flow clamped)", t_sim=plant.time)
             self._out_of_map = not in_map
             if in_map and self._period_count % max(int(self._timing_now["publish_rate_hz"]), 1) == 0:
                 self.diagnostics.set(
@@ -453,6 +447,11 @@ class PlantSimNode(Node):
         tm.temperature = y["T_im_meas"] - 273.15
         tm.variance = s.sigma_T_im**2
         self._pub["T_im"].publish(tm)
+        from lambda_model.fuel import o2_volume_fraction
+
+        f = self.plant.params.fuel
+        o2 = 100.0 * o2_volume_fraction(y["lambda_sensor_meas"], f.carbon_pct, f.hydrogen_pct, f.M_C, f.M_H)
+        self._pub["o2"].publish(Float64(data=float(o2)))
         for key, name in (
             ("lambda", "lambda_sensor_meas"),
             ("nox", "NOx_meas"),

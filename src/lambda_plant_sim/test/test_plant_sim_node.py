@@ -48,6 +48,7 @@ TB = [
     contract.EXHAUST_LAMBDA,
     contract.EXHAUST_NOX,
     contract.EXHAUST_OPACITY,
+    contract.EXHAUST_O2,
     contract.WATERBRAKE_TORQUE,
     contract.SIM_LAMBDA_CYLINDER,
     contract.SIM_FUEL_FLOW,
@@ -79,6 +80,7 @@ def test_lockstep_publishes_the_contract_topics(ros):
     assert 20.0 < sink[contract.INTAKE_TEMPERATURE][-1].temperature < 60.0  # degC
     assert 1.4 < sink[contract.EXHAUST_LAMBDA][-1].data < 10.0
     assert sink[contract.SIM_FUEL_FLOW][-1].data > 0.0
+    assert 10.0 < sink[contract.EXHAUST_O2][-1].data < 21.0  # vol-% at lambda ~4
     assert js.header.stamp.nanosec == 200_000_000  # stamped with the simulated time, 20 x 10 ms
 
 
@@ -89,9 +91,7 @@ def test_brake_setpoint_and_em_command_drive_the_plant(ros):
     ros.wait_for(lambda: node.count_publishers(contract.EM_COMMAND.name) > 0, 5.0)
     brake.publish(_float(400.0))
     cmd.publish(_float(0.041))
-    assert ros.wait_for(
-        lambda: node.plant.inputs["cmd_V"] == 0.041 and node.plant.inputs["M_brake_set"] == 400, 5
-    )
+    assert ros.wait_for(lambda: node.plant.inputs["cmd_V"] == 0.041 and node.plant.inputs["M_brake_set"] == 400, 5)
     node.advance(2000)  # 20 s in one call
     y = node.plant.outputs()
     assert y["M_brake"] == pytest.approx(400.0, rel=0.01)
