@@ -41,6 +41,7 @@ setup(
             "compare = lambda_experiments.compare_cli:main",
             "bag_recover = lambda_experiments.bag_recover:main",
             "identify = lambda_experiments.identify_cli:main",
+            "run = lambda_experiments.runner:main",
         ],
     },
 )

@@ -15,7 +15,10 @@
     anti_windup: back_calculation
     feedback_topic: virtual
     reference:
-      source: constant
+      # lambda_ref(T_ice^opt = torque demand, N_e) from the plant's equilibria (Sec. 6.3)
+      source: map
+      map_file: lambda_ref_map_cat3176b.yaml
+      torque_input: demand
       value: 1.5
     stale_timeout_s: 0.25
     recovery_hold_s: 1.0

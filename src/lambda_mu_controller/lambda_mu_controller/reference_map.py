@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-__all__ = ["ReferenceMap", "ReferenceSelector", "load_reference_map", "reference_map_from_dict"]
+__all__ = ["ReferenceMap", "ReferenceSelector", "load_reference_map", "reference_map_from_dict", "resolve_map_file"]
 
 _RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
 
@@ -68,9 +68,7 @@ class ReferenceMap:
             if not np.all(np.diff(g) > 0):
                 raise ValueError(f"{name} grid is not strictly ascending")
         if L.shape != (T.size, N.size):
-            raise ValueError(
-                f"lambda_ref has shape {L.shape}, expected (len(T_ice), len(N_e)) = {(T.size, N.size)}"
-            )
+            raise ValueError(f"lambda_ref has shape {L.shape}, expected (len(T_ice), len(N_e)) = {(T.size, N.size)}")
         if not np.all(np.isfinite(L)):
             raise ValueError("lambda_ref has non-finite entries")
         if np.any(L < 1.0):
@@ -122,12 +120,34 @@ def reference_map_from_dict(doc: Mapping) -> ReferenceMap:
         raise ValueError(str(exc)) from None
 
 
+def resolve_map_file(path: str | Path) -> Path:
+    """Return the map file: the path itself, or a bare name found in this package's config.
+
+    A bare file name (e.g. ``lambda_ref_map_cat3176b.yaml``) that does not exist in the working
+    directory is looked up in the installed ``share/lambda_mu_controller/config``.
+    """
+    p = Path(path).expanduser()
+    if p.is_file() or p.is_absolute() or len(p.parts) > 1:
+        return p
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        cand = Path(get_package_share_directory("lambda_mu_controller")) / "config" / p.name
+        if cand.is_file():
+            return cand
+    except Exception:  # not installed: keep the name (the caller reports it missing)
+        pass
+    return p
+
+
 def load_reference_map(path: str | Path) -> ReferenceMap:
     """Load a λ_ref(T_ice, N_e) map from a YAML file.
 
     Parameters
     ----------
     path : str or Path
+        The file, or the bare name of a map in this package's ``config/``
+        (:func:`resolve_map_file`).
 
     Returns
     -------
@@ -145,7 +165,7 @@ def load_reference_map(path: str | Path) -> ReferenceMap:
     if not str(path):
         raise ValueError("no map file given")
     try:
-        doc = yaml.safe_load(Path(path).read_text())
+        doc = yaml.safe_load(resolve_map_file(path).read_text())
     except yaml.YAMLError as exc:
         raise ValueError(f"not valid YAML: {exc}") from None
     return reference_map_from_dict(doc)
