@@ -292,9 +292,7 @@ def read_design_model(path) -> DesignModel:
     if doc["schema"] != SCHEMA:
         raise DesignModelError(f"schema: expected {SCHEMA!r}, got {doc['schema']!r}")
     if doc["version"] != VERSION or isinstance(doc["version"], bool):
-        raise DesignModelError(
-            f"version: unsupported version {doc['version']!r} (this reader knows {VERSION})"
-        )
+        raise DesignModelError(f"version: unsupported version {doc['version']!r} (this reader knows {VERSION})")
     g = _ss_dict(doc["G_n"], "G_n")
     gd = _ss_dict(doc["G_d_n"], "G_d_n")
     wg = _tf_dict(doc["W_G"], "W_G")

@@ -368,9 +368,7 @@ def robust_performance(N, uncertainty, performance, omega, *, lower=True, refine
     structure = (*block_structure(uncertainty), perf)
     res = mu_frequency(N, structure, omega, lower=lower, refine=refine)
     pu = res.peak_upper
-    return RPResult(
-        res, pu, res.peak_lower, 1.0 / pu if pu > 0 else float("inf"), res.omega_peak, bool(pu < 1)
-    )
+    return RPResult(res, pu, res.peak_lower, 1.0 / pu if pu > 0 else float("inf"), res.omega_peak, bool(pu < 1))
 
 
 def upper_lft_response(resp, delta, n_delta):
@@ -407,9 +405,7 @@ def _wc_gain_at(M, blocks_unc, nw_delta, beta, bound, lo=1e-6, hi=1e6, iters=40)
     def mu_of(gamma):
         S = np.concatenate([np.full(nw_delta, beta), np.full(M.shape[1] - nw_delta, 1.0 / gamma)])
         Ms = M * S[None, :]
-        return (
-            mu_upper(Ms, structure).value if bound == "upper" else mu_lower(Ms, structure, restarts=3).value
-        )
+        return mu_upper(Ms, structure).value if bound == "upper" else mu_lower(Ms, structure, restarts=3).value
 
     nz = sum(b.cols for b in blocks_unc)
     rs = mu_upper(M[:nz, :nw_delta] * beta, blocks_unc).value if bound == "upper" else None
@@ -430,7 +426,7 @@ def _wc_gain_at(M, blocks_unc, nw_delta, beta, bound, lo=1e-6, hi=1e6, iters=40)
 
 
 def degradation_curve(N, uncertainty, n_delta, omega, beta, *, bound="upper"):
-    """Performance degradation curve: worst-case ``‖F_u(N, Δ)‖∞`` over ``‖Δ‖∞ ≤ β`` (Fig. 6.12).
+    """Compute the performance degradation curve ``max ‖F_u(N, Δ)‖∞`` over ``‖Δ‖∞ ≤ β`` (Fig. 6.12).
 
     At each frequency the worst-case gain γ(β) solves
     ``μ(N · diag(β I_{wΔ}, I_w/γ)) = 1`` (skewed μ, bisection on γ); the curve is its maximum over

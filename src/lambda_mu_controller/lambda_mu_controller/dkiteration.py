@@ -243,9 +243,7 @@ def dk_iteration(
             mres_report = mtrue
         else:
             mres_report = mres
-        it = DKIteration(
-            k, hres.gamma, mu_peak, [d.nstates for d in d_scales], K.nstates, 0.0, K, mres_report
-        )
+        it = DKIteration(k, hres.gamma, mu_peak, [d.nstates for d in d_scales], K.nstates, 0.0, K, mres_report)
         iterations.append(it)
         if mu_peak < iterations[best].mu_peak:
             best = len(iterations) - 1

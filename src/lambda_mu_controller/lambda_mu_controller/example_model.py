@@ -18,13 +18,11 @@ import control as ct
 __all__ = ["EXAMPLE_PARAMETER_SHA256", "example_plant", "write_example_design_model"]
 
 #: Placeholder hash: the example is derived from no parameter set.
-EXAMPLE_PARAMETER_SHA256 = hashlib.sha256(
-    b"lambda-testbed example design model: no parameter set"
-).hexdigest()
+EXAMPLE_PARAMETER_SHA256 = hashlib.sha256(b"lambda-testbed example design model: no parameter set").hexdigest()
 
 
 def example_plant() -> dict:
-    """The example plant and uncertainty weights.
+    """Return the example plant and uncertainty weights.
 
     Returns
     -------

@@ -158,9 +158,7 @@ def hinf_synthesis(
         cl = closed_loop(P, K, nmeas, ncon)
         ok_stab = is_stable(cl, stability_margin)
         ok_cond = bool(np.min(rcond) >= rcond_min) and bool(np.all(np.isfinite(K.A)))
-        attempts.append(
-            (g, "ok" if ok_stab and ok_cond else ("unstable" if not ok_stab else "ill-conditioned"))
-        )
+        attempts.append((g, "ok" if ok_stab and ok_cond else ("unstable" if not ok_stab else "ill-conditioned")))
         return cl if ok_stab and ok_cond else None
 
     cl = accept(K, rcond, g_opt)

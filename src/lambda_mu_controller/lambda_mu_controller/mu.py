@@ -344,9 +344,7 @@ def _dscale_upper(M, blocks):
     best_val, best_p = np.inf, p
     for t in (3e-2, 3e-3, 3e-4, 3e-5, 3e-6):
         fun, unpack = _dscale_objective(Ms, blocks, layout, t)
-        res = scipy.optimize.minimize(
-            fun, best_p, jac=True, method="BFGS", options={"gtol": 1e-10, "maxiter": 400}
-        )
+        res = scipy.optimize.minimize(fun, best_p, jac=True, method="BFGS", options={"gtol": 1e-10, "maxiter": 400})
         d = unpack(res.x)
         Dl, Dr = _scaling_matrices(blocks, d)
         val = np.linalg.norm(Dl @ Ms @ np.linalg.inv(Dr), 2)
@@ -469,7 +467,7 @@ def _verify(M, D, has_real):
     return float(abs(lam_c) / nd), D / lam_c
 
 
-def mu_lower(M, structure, *, restarts=6, maxiter=300, tol=1e-10, seed=0) -> LowerBound:
+def mu_lower(M, structure, *, restarts=6, maxiter=300, tol=1e-10, seed=0, target=None, max_restarts=40) -> LowerBound:
     """Lower bound of μ by the Packard–Doyle power iteration with restarts.
 
     Parameters
@@ -487,6 +485,11 @@ def mu_lower(M, structure, *, restarts=6, maxiter=300, tol=1e-10, seed=0) -> Low
         Relative convergence tolerance on the iterated gain.
     seed : int
         Seed of the random restarts (results are reproducible).
+    target : float, optional
+        Known upper bound: further restarts (up to ``max_restarts``) are made while the lower
+        bound is more than 1e-6 (relative) below it.
+    max_restarts : int
+        Limit of restarts when ``target`` is given.
 
     Returns
     -------
@@ -504,7 +507,12 @@ def mu_lower(M, structure, *, restarts=6, maxiter=300, tol=1e-10, seed=0) -> Low
     U, _s, Vh = np.linalg.svd(M)
     MH = M.conj().T
     total = 0
-    for r in range(max(1, restarts)):
+    n_starts = max(1, restarts)
+    r = -1
+    while True:
+        r += 1
+        if r >= n_starts and (target is None or best.value >= target * (1 - 1e-6) or r >= max_restarts):
+            break
         if r == 0:
             b, w = Vh[0].conj().copy(), Vh[0].conj().copy()
         else:
@@ -647,7 +655,8 @@ def _sweep(resp, blocks, lower, lower_kw):
         ups.append(up.value)
         ds.append(up.d)
         if lower:
-            lo = mu_lower(resp[:, :, k], blocks, **lower_kw)
+            kw = {"target": up.value, **lower_kw}
+            lo = mu_lower(resp[:, :, k], blocks, **kw)
             los.append(lo.value)
             dels.append(lo.delta)
         else:

@@ -1,5 +1,4 @@
-"""Controller post-processing: order reduction with a μ re-check, discretisation with a check of
-the sampled loop.
+"""Controller post-processing: order reduction and discretisation, each with a μ re-check.
 
 Reduction: balanced truncation (python-control ``balred``, SLICOT AB09NDs with DC matching by
 default, stable/unstable split for unstable controllers); the lowest order whose closed loop is
@@ -155,9 +154,7 @@ class SampledResult:
     ok: bool
 
 
-def sampled_loop_check(
-    P, K, nmeas: int, ncon: int, structure, omega, dt: float, *, tol: float = 0.05
-) -> SampledResult:
+def sampled_loop_check(P, K, nmeas: int, ncon: int, structure, omega, dt: float, *, tol: float = 0.05) -> SampledResult:
     """Discretise ``K`` (Tustin, with/without pre-warping) and check the sampled loop's μ.
 
     Parameters
@@ -195,9 +192,7 @@ def sampled_loop_check(
         Nd = closed_loop(Pd, Kd, nmeas, ncon)
         stable = is_stable(Nd)
         pk = mu_frequency(Nd, structure, om_d, lower=False).peak_upper if stable else np.inf
-        res = SampledResult(
-            Kd, wp, stable, pk, cont.peak_upper, bool(stable and pk <= cont.peak_upper * (1 + tol))
-        )
+        res = SampledResult(Kd, wp, stable, pk, cont.peak_upper, bool(stable and pk <= cont.peak_upper * (1 + tol)))
         if best is None or pk < best.mu_peak:
             best = res
     return best

@@ -307,9 +307,7 @@ def _report(res, model, model_path, out_yaml, yaml_sha, files, outdir):
         "|---|---|---|---|---|---|",
     ]
     for it in dk.iterations:
-        L.append(
-            f"| {it.index} | {it.gamma:.4f} | {it.mu_peak:.4f} | {it.d_orders} | {it.k_order} | {it.time_s:.2f} |"
-        )
+        L.append(f"| {it.index} | {it.gamma:.4f} | {it.mu_peak:.4f} | {it.d_orders} | {it.k_order} | {it.time_s:.2f} |")
     L += [
         "",
         f"Best iterate: {dk.best + 1} (γ = {dk.gamma:.4f}, peak μ = {dk.mu_peak:.4f}); stop: {dk.stop_reason}.",
@@ -318,18 +316,22 @@ def _report(res, model, model_path, out_yaml, yaml_sha, files, outdir):
     red = res["reduction"]
     if red is not None:
         L += [
-            f"Order reduction: {dk.K.nstates} → {red.order} states, peak μ_RP {red.mu_peak_full:.4f} → {red.mu_peak:.4f}.",
+            f"Order reduction: {dk.K.nstates} → {red.order} states, "
+            f"peak μ_RP {red.mu_peak_full:.4f} → {red.mu_peak:.4f}.",
             "",
         ]
     L += [
         "## Analysis of the final (continuous) controller",
         "",
         f"- Nominal stability: {'yes' if res['ns'] else 'NO'}",
-        f"- Nominal performance: ‖N22‖∞ = {npf.hinf_norm:.4f} ({'satisfied' if npf.satisfied else 'not satisfied'}, Eq. 6.4)",
+        f"- Nominal performance: ‖N22‖∞ = {npf.hinf_norm:.4f} "
+        f"({'satisfied' if npf.satisfied else 'not satisfied'}, Eq. 6.4)",
         f"- Robust stability: peak μ(N11) ∈ [{rs.peak_lower:.4f}, {rs.peak_upper:.4f}], stability margin "
-        f"1/μ = {rs.margin:.4g} at ω = {rs.omega_critical:.4g} rad/s; destabilising Δ of size {rs.margin_upper:.4g} "
-        f"{'verified (closed-loop pole at jω_c, distance %.1e)' % rs.pole_distance if rs.verified else 'NOT verified'}",
-        f"- Robust performance: peak μ_RP ∈ [{rp.peak_lower:.4f}, {rp.peak_upper:.4f}] at ω = {rp.omega_peak:.4g} rad/s "
+        f"1/μ = {rs.margin:.4g} at ω = {rs.omega_critical:.4g} rad/s; "
+        f"destabilising Δ of size {rs.margin_upper:.4g} "
+        + (f"verified (closed-loop pole at jω_c, distance {rs.pole_distance:.1e})" if rs.verified else "NOT verified"),
+        f"- Robust performance: peak μ_RP ∈ [{rp.peak_lower:.4f}, {rp.peak_upper:.4f}] "
+        f"at ω = {rp.omega_peak:.4g} rad/s "
         f"({'satisfied' if rp.satisfied else 'NOT satisfied'}); performance guaranteed for ‖Δ‖∞ < {rp.margin:.4f}",
         "",
     ]
@@ -393,9 +395,7 @@ def main(argv=None) -> int:
     ap.add_argument("--omega-max", type=float, default=1e3)
     ap.add_argument("--no-reduce", action="store_true")
     ap.add_argument("--degradation-points", type=int, default=12)
-    ap.add_argument(
-        "--noise", type=float, nargs=3, default=(0.01, 0.1, 2.0), metavar=("LOW", "HIGH", "OMEGA")
-    )
+    ap.add_argument("--noise", type=float, nargs=3, default=(0.01, 0.1, 2.0), metavar=("LOW", "HIGH", "OMEGA"))
     ap.add_argument("--cmd-min", type=float, default=-0.1, help="[V]")
     ap.add_argument("--cmd-max", type=float, default=0.1, help="[V]")
     ap.add_argument("--rate-limit", type=float, default=1.0, help="[V/s]")

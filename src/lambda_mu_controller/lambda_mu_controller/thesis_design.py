@@ -151,15 +151,10 @@ def generalized_plant(G_n, G_d_n, W_G, W_Gd, W_p, W_u, W_n) -> ct.StateSpace:
     control.StateSpace
         Inputs ``[w_G, w_Gd, n, d, r, u]``, outputs ``[z_G, z_Gd, e_p, e_u, v]``.
     """
-    s = {
-        k: ct.ss(v)
-        for k, v in dict(G_n=G_n, G_d_n=G_d_n, W_G=W_G, W_Gd=W_Gd, W_p=W_p, W_u=W_u, W_n=W_n).items()
-    }
+    s = {k: ct.ss(v) for k, v in dict(G_n=G_n, G_d_n=G_d_n, W_G=W_G, W_Gd=W_Gd, W_p=W_p, W_u=W_u, W_n=W_n).items()}
     blocks = [
         ct.ss(s["G_n"].A, s["G_n"].B, s["G_n"].C, s["G_n"].D, inputs="uG", outputs="yG", name="G_n"),
-        ct.ss(
-            s["G_d_n"].A, s["G_d_n"].B, s["G_d_n"].C, s["G_d_n"].D, inputs="dG", outputs="yd", name="G_d_n"
-        ),
+        ct.ss(s["G_d_n"].A, s["G_d_n"].B, s["G_d_n"].C, s["G_d_n"].D, inputs="dG", outputs="yd", name="G_d_n"),
         ct.ss(s["W_G"].A, s["W_G"].B, s["W_G"].C, s["W_G"].D, inputs="u", outputs="z_G", name="W_G"),
         ct.ss(s["W_Gd"].A, s["W_Gd"].B, s["W_Gd"].C, s["W_Gd"].D, inputs="d", outputs="z_Gd", name="W_Gd"),
         ct.ss(s["W_p"].A, s["W_p"].B, s["W_p"].C, s["W_p"].D, inputs="e", outputs="e_p", name="W_p"),
