@@ -325,9 +325,7 @@ class CompressorMap:
     def outlet_temperature(self, Pi_c, eta):
         """Compressor outlet temperature ``T_c`` (2.16) [K]."""
         g = self.gamma_a
-        return self.T_amb + self.T_amb * (np.asarray(Pi_c, float) ** ((g - 1.0) / g) - 1.0) / np.asarray(
-            eta, float
-        )
+        return self.T_amb + self.T_amb * (np.asarray(Pi_c, float) ** ((g - 1.0) / g) - 1.0) / np.asarray(eta, float)
 
     def power(self, m_c, Pi_c, eta):
         """Compressor power ``P_c = m_c c_pa (T_c - T_amb)`` (2.56) [W]."""
@@ -381,7 +379,8 @@ def _bilinear(table, xg, yg, x, y):
 def _build_tables(comp, gas, amb, A_duct, n_speed, n_flow, n_pi) -> _Tables:
     N_grid = np.linspace(comp.N_min_rpm, comp.N_max_rpm, n_speed) * _RPM
     m_grid = np.linspace(0.0, comp.m_max, n_flow)
-    Pi2, eta2, _ = model2_pressure_ratio(m_grid[None, :], N_grid[:, None], comp, gas, amb, A_duct)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # non-physical corners -> NaN
+        Pi2, eta2, _ = model2_pressure_ratio(m_grid[None, :], N_grid[:, None], comp, gas, amb, A_duct)
     Pi_lo = np.empty(n_speed)
     Pi_hi = np.empty(n_speed)
     m_surge = np.empty(n_speed)

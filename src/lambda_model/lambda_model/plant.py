@@ -217,9 +217,7 @@ class HybridPlant:
         """Current inputs ``{"M_brake_set": N*m, "cmd_V": V, "N_e_set": rad/s}``."""
         return {"M_brake_set": float(self._u[0]), "cmd_V": float(self._u[1]), "N_e_set": float(self._u[2])}
 
-    def set_inputs(
-        self, M_brake_set: float | None = None, cmd_V: float | None = None, N_e_set: float | None = None
-    ):
+    def set_inputs(self, M_brake_set: float | None = None, cmd_V: float | None = None, N_e_set: float | None = None):
         """Set (hold) inputs; None keeps a value.  Values must be finite (ValueError otherwise).
 
         Parameters
@@ -275,9 +273,7 @@ class HybridPlant:
         self.set_inputs(M_brake_set=M_brake_Nm, cmd_V=cmd_V, N_e_set=w_e)
         w_e = self._u[2]
         M_b = self._u[0] if self.load_law == "setpoint" else p.propeller.C_p * w_e**2
-        M_em = float(
-            np.clip(_em.dc_gain(p) * self._u[1], -_em.torque_limit(p, w_e), _em.torque_limit(p, w_e))
-        )
+        M_em = float(np.clip(_em.dc_gain(p) * self._u[1], -_em.torque_limit(p, w_e), _em.torque_limit(p, w_e)))
         M_e = M_b - M_em
         P = self._P
         M_loss = K.m_loss(P, w_e)
@@ -324,17 +320,21 @@ class HybridPlant:
         y = np.zeros(K.N_Y)
         d = np.zeros(K.N_D)
         best = None
+        outside = None
         for wtc_krpm in (30.0, 25.0, 35.0, 20.0, 40.0):
             z0 = np.array([wtc_krpm * 1000.0 * RPM / 1e3, 1.3, 3.1, 1.3, 6.5, 0.18, 0.75])
             sol = scipy.optimize.root(self._gas_residual, z0, args=(w_e, m_f, y, d), method="hybr", tol=1e-12)
             res = np.max(np.abs(self._gas_residual(sol.x, w_e, m_f, y, d)))
             if np.all(np.isfinite(sol.x)) and res < 1e-9 and sol.x[0] > 0 and sol.x[1] > 0:
-                return self._x_from(sol.x, w_e)
+                if y[K.Y_COMP_OK] > 0.5:
+                    return self._x_from(sol.x, w_e)
+                outside = outside if outside is not None else sol.x  # equilibrium off the map
             if best is None or res < best[0]:
                 best = (res, sol.x)
+        if outside is not None:  # only an equilibrium with the compressor off its map (flagged)
+            return self._x_from(outside, w_e)
         raise SteadyStateError(
-            f"no gas-path equilibrium at N_e = {w_e / RPM:.0f} rpm, m_f = {m_f * 1e3:.2f} g/s "
-            f"(residual {best[0]:.2e})"
+            f"no gas-path equilibrium at N_e = {w_e / RPM:.0f} rpm, m_f = {m_f * 1e3:.2f} g/s (residual {best[0]:.2e})"
         )
 
     def _set_equilibrium(self, x, w_e, m_f, M_b):
@@ -481,9 +481,7 @@ class HybridPlant:
             x = self._x.copy()
             buf = self._buf.copy()
             Y = np.zeros((1, K.N_Y))
-            K.run(
-                x, buf, self._head, self._P, self._T, self._EM, self._u.reshape(1, K.N_U), 1, self.dt, 1, Y, 0
-            )
+            K.run(x, buf, self._head, self._P, self._T, self._EM, self._u.reshape(1, K.N_U), 1, self.dt, 1, Y, 0)
             self._last = Y[0]
         return self._last
 

@@ -341,22 +341,30 @@ class PlantSimNode(Node):
 
     # ------------------------------------------------------------------ stepping
     def _on_timer(self) -> None:
+        """Advance the plant on the wall-clock schedule ``t0 + k * period``.
+
+        A late tick advances every period due since the last one (counted as missed), so the
+        simulated time stays locked to the wall clock; the jitter is the deviation of the tick
+        intervals from the nominal period.
+        """
         now = time.monotonic()
-        n = 1
-        if self._last_tick is not None:
-            v = self._timing_now
-            period = 1.0 / float(v["publish_rate_hz"])
-            if v["accelerated"]:
-                period /= float(v["rate_factor"])
-            elapsed = now - self._last_tick
-            self._periods.append(elapsed)
-            if len(self._periods) > 100000:
-                del self._periods[:50000]
-            k = int(round(elapsed / period))
-            if k > 1:
-                self._missed += k - 1
-                n = k
+        v = self._timing_now
+        period = 1.0 / float(v["publish_rate_hz"])
+        if v["accelerated"]:
+            period /= float(v["rate_factor"])
+        if self._last_tick is None:  # first tick defines the schedule
+            self._t0 = now - period
+            self._k_done = 0
+        else:
+            self._periods.append(now - self._last_tick)
+            if len(self._periods) > 200000:
+                del self._periods[:100000]
         self._last_tick = now
+        k_now = int(math.floor((now - self._t0) / period + 0.5))
+        n = max(k_now - self._k_done, 1)
+        self._missed += n - 1
+        self._k_done += n
+        self._t0 = min(self._t0, now - self._k_done * period)  # follow the earliest ticks
         self.advance(n)
 
     def advance(self, n_periods: int = 1) -> bool:
@@ -465,7 +473,15 @@ class PlantSimNode(Node):
 
     # ------------------------------------------------------------------ statistics
     def timing_stats(self) -> dict:
-        """Real-time statistics of the timer: period count, jitter percentiles [s], missed periods."""
+        """Real-time statistics of the timer.
+
+        Returns
+        -------
+        dict
+            ``periods`` (ticks), ``nominal_s`` (period), ``jitter_p50_s``, ``jitter_p99_s``,
+            ``jitter_max_s`` (absolute deviation of the tick intervals from the period) and
+            ``missed_periods`` (periods advanced without a tick of their own).
+        """
         import numpy as np
 
         per = np.asarray(self._periods, dtype=float)
