@@ -12,6 +12,28 @@ a fixed point of the step is a zero of the derivatives, the same as the static s
 
 State vector ``x`` (index constants ``X_*``), parameter vector ``P`` (``P_*``), ring buffers
 ``buf[B_*, :]`` for the transport and cycle delays, one output row per sample (``Y_*``).
+
+Modelling notes (where the printed equations needed a reading, or the plant needs more):
+
+* 2.9: the duct (``zeta_total``) and cooler (``k_dac m_c^2``) losses use the compressor flow of
+  the previous step (1 ms), which removes the algebraic loop; at rest it is exact.
+* 2.11 is used in its ideal-gas form (see :mod:`lambda_model.compressor`).
+* 2.98-2.99: the duct + cooler transport delay is applied to the charge-air *temperature*
+  reaching the manifold (what travels with the gas); the mass flow itself couples through the
+  pressure, which propagates acoustically, so it is not delayed (a delay inside the
+  compressor-manifold loop would be unphysical and destabilising).
+* 2.100-2.101: omega_e is read in rev/s, ``tau_inl->ind = 1.5 / (z n_e)`` (540 deg / z crank).
+* 2.95-2.97: ``m_res = x_r / (1 - x_r) (m_e + m_f)``; the previous cycle is ``tau_ieg = 3 pi /
+  omega_e`` (540 deg) back; the fresh charge uses the air inducted ``tau_inl->ind`` and the fuel
+  injected ``tau_inj->PC`` earlier (2.85).
+* 3.1 with the thesis' symbols (gamma_g, c_pg, c_vg; c_va in 3.3); ``Pi_e = p_em / p_im``.
+* 3.4/3.6: the turbine outlet is at ``p_amb``; no reverse flow for ``Pi_t <= 1``.
+* 3.8: the blade-speed ratio is ``D_t omega_tc / c_us`` as printed; ``c_u_opt`` is fitted to it.
+* 3.15: the printed first term has V_im, a typo for V_em (mass-energy balance of the exhaust
+  manifold); ``Q_em = hA_em (T_em - T_amb)`` enters as ``(gamma_g - 1)/V_em * Q_em``.
+* 4.16: read as ``m_f = (M_req + M_loss) omega_e / (H_LV ew)`` (dimensionally consistent 2.79).
+* ECU, EM limits, water brake and sensors are not equations of the thesis; they are
+  documented in :mod:`lambda_model` (package docstring) and :mod:`lambda_model.waterbrake`.
 """
 
 from __future__ import annotations

@@ -62,10 +62,10 @@ def test_equilibria_satisfy_the_balances(p, points):
         assert y["lambda_sensor"] == pytest.approx(y["lambda_cyl"], rel=1e-9)
 
 
-@pytest.mark.parametrize("M", [100.0, 300.0, 500.0])
+@pytest.mark.parametrize("M", LOADS)
 def test_dynamic_model_settles_to_the_static_one(p, points, M):
     plant = HybridPlant(p, noise=False)
-    plant.steady_state(1600.0, 200.0 if M != 200.0 else 300.0)
+    plant.steady_state(1600.0, 300.0 if M != 300.0 else 200.0)  # start from another load
     plant.set_inputs(M_brake_set=M)
     plant.advance(int(30.0 / plant.dt))
     y, ref = plant.outputs(), points[M]
