@@ -39,16 +39,9 @@ def bench_model(repeats: int = 3) -> None:
         t0 = time.perf_counter()
         r = simulate(p, sch, dur, dt_out_s=1e-3, seed=0)
         best_s = min(best_s, time.perf_counter() - t0)
-    print(
-        f"model: Experiment I profile, {dur:.0f} s simulated, dt = 1 ms, "
-        f"outputs at 1 kHz ({n} rows x {Y.shape[1]})"
-    )
-    print(
-        f"  kernel (HybridPlant.run_inputs):       {best_k:6.3f} s  -> real-time factor {dur / best_k:7.0f}x"
-    )
-    print(
-        f"  simulate() incl. noise of 10 sensors:  {best_s:6.3f} s  -> real-time factor {dur / best_s:7.0f}x"
-    )
+    print(f"model: Experiment I profile, {dur:.0f} s simulated, dt = 1 ms, outputs at 1 kHz ({n} rows x {Y.shape[1]})")
+    print(f"  kernel (HybridPlant.run_inputs):       {best_k:6.3f} s  -> real-time factor {dur / best_k:7.0f}x")
+    print(f"  simulate() incl. noise of 10 sensors:  {best_s:6.3f} s  -> real-time factor {dur / best_s:7.0f}x")
     print(f"  target >= 500x; lambda_cyl range {r['lambda_cyl'].min():.2f}..{r['lambda_cyl'].max():.2f}")
 
 
@@ -77,10 +70,7 @@ def bench_node(seconds: float) -> None:
         ex.shutdown()
         node.destroy_node()
         ctx.try_shutdown()
-    print(
-        f"node: real-time mode, 100 Hz, {seconds:.0f} s wall "
-        f"({s['periods']} periods, simulated {t_sim:.2f} s)"
-    )
+    print(f"node: real-time mode, 100 Hz, {seconds:.0f} s wall ({s['periods']} periods, simulated {t_sim:.2f} s)")
     print(
         f"  period jitter p50 {s['jitter_p50_s'] * 1e3:.3f} ms, p99 {s['jitter_p99_s'] * 1e3:.3f} ms, "
         f"max {s['jitter_max_s'] * 1e3:.3f} ms; missed periods {s['missed_periods']}"

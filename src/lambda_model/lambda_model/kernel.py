@@ -648,9 +648,7 @@ def run(x, buf, head, P, T, EM, U, n_steps, dt, n_sub, Y, k0):
         f_em = x[X_F_EM]
         lam_em = lambda_from_fuel_fraction(f_em, AFR, lam_max)
         buf[B_LAM_EM, head] = lam_em
-        T_to = y[Y_T_EM] * (
-            1.0 - y[Y_ETA_T] * (1.0 - max(y[Y_PI_T], 1.0) ** (-(P[P_GAM_G] - 1.0) / P[P_GAM_G]))
-        )
+        T_to = y[Y_T_EM] * (1.0 - y[Y_ETA_T] * (1.0 - max(y[Y_PI_T], 1.0) ** (-(P[P_GAM_G] - 1.0) / P[P_GAM_G])))
         rho_to = P[P_P_AMB] / (P[P_R_G] * T_to)
         tau_duct = P[P_L_SENS] * P[P_A_EXH] * rho_to / max(y[Y_M_T], 1e-3)
         lam_probe_in = _read(buf, B_LAM_EM, head, L, tau_duct / dt)

@@ -490,9 +490,7 @@ def parameters_from_dict(data: dict, source: str = "<dict>") -> Parameters:
         raise ParameterError(f"{source}: top level must be a mapping of sections, got {type(data).__name__}")
     unknown = sorted(set(data) - set(_CLASSES))
     if unknown:
-        raise ParameterError(
-            f"{unknown[0]}: unknown section (value {data[unknown[0]]!r}); known: {sorted(_CLASSES)}"
-        )
+        raise ParameterError(f"{unknown[0]}: unknown section (value {data[unknown[0]]!r}); known: {sorted(_CLASSES)}")
     sections = {}
     for name, cls in _CLASSES.items():
         if name not in data:

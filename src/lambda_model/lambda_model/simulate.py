@@ -59,10 +59,7 @@ class Schedule:
             Non-finite values, decreasing times or mismatched lengths.
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        cols = [
-            np.broadcast_to(np.asarray(v, dtype=float), t.shape).copy()
-            for v in (M_brake_set, cmd_V, N_e_set_rpm)
-        ]
+        cols = [np.broadcast_to(np.asarray(v, dtype=float), t.shape).copy() for v in (M_brake_set, cmd_V, N_e_set_rpm)]
         for name, v in zip(("t", "M_brake_set", "cmd_V", "N_e_set_rpm"), [t, *cols], strict=True):
             if not np.all(np.isfinite(v)):
                 raise ValueError(f"Schedule.{name}: value {v!r} is not finite")
