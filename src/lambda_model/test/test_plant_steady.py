@@ -112,3 +112,13 @@ def test_state_vector_layout(p):
     x = plant.state()
     assert x.shape == (K.N_X,)
     assert x[K.X_W_TC] == pytest.approx(y["N_tc"]) and x[K.X_P_IM] == pytest.approx(y["p_im"])
+
+
+@pytest.mark.parametrize("N_rpm", [1100.0, 1300.0, 1500.0, 1700.0, 1900.0])
+def test_propeller_points_of_table_5_4_are_in_the_map(p, N_rpm):
+    plant = HybridPlant(p, noise=False, load_law="propeller")
+    y = plant.steady_state(N_rpm, 0.0, cmd_V=0.01025)  # Table 5.4: cmd 0.01025 V (25 N*m)
+    assert y["M_brake"] == pytest.approx(p.propeller.C_p * (N_rpm * RPM) ** 2, rel=1e-9)  # 193..577 N*m
+    assert y["M_em"] == pytest.approx(25.0, rel=0.01)
+    assert y["compressor_in_map"] == 1.0 and y["lambda_cyl"] > 1.4
+    assert 1.0e5 < y["p_im"] < 2.5e5
