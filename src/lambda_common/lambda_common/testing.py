@@ -50,11 +50,15 @@ class RosHarness:
         ROS domain of the test session (from ``domain_coordinator``).
     num_threads : int, optional
         Executor threads (default: the executor's own choice).
+    executor : {"multi", "single"}
+        ``multi`` (default): a ``MultiThreadedExecutor``; ``single``: a
+        ``SingleThreadedExecutor``, an order of magnitude faster in rclpy for lock-step
+        simulations with many callbacks per step (one thread, no callback-group contention).
     """
 
-    def __init__(self, domain_id: int, num_threads: int | None = None):
+    def __init__(self, domain_id: int, num_threads: int | None = None, executor: str = "multi"):
         import rclpy
-        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
 
         require_localhost_discovery()
@@ -65,7 +69,12 @@ class RosHarness:
             domain_id=self.domain_id,
             signal_handler_options=SignalHandlerOptions.NO,
         )
-        self.executor = MultiThreadedExecutor(num_threads=num_threads, context=self.context)
+        if executor == "multi":
+            self.executor = MultiThreadedExecutor(num_threads=num_threads, context=self.context)
+        elif executor == "single":
+            self.executor = SingleThreadedExecutor(context=self.context)
+        else:
+            raise ValueError(f"executor must be 'multi' or 'single', not {executor!r}")
         self._nodes: list = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="ros-harness-spin", daemon=True)

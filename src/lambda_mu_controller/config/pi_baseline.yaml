@@ -9,9 +9,11 @@
       ki: 0.025
     period_s: 0.01
     command:
-      min_v: -0.2
+      # the same limits as the synthesised mu-controllers (scripts/design-controllers.sh):
+      # assist only -- loading the engine to pull lambda down to lambda_ref would raise NOx
+      min_v: 0.0
       max_v: 0.2
-      rate_limit_v_per_s: 0.5
+      rate_limit_v_per_s: 1.0
     anti_windup: back_calculation
     feedback_topic: virtual
     reference:

@@ -399,6 +399,11 @@ def main(argv=None) -> int:
     ap.add_argument("--cmd-min", type=float, default=-0.1, help="[V]")
     ap.add_argument("--cmd-max", type=float, default=0.1, help="[V]")
     ap.add_argument("--rate-limit", type=float, default=1.0, help="[V/s]")
+    ap.add_argument(
+        "--reference-map",
+        default="",
+        help="lambda_ref map file for reference.source: map (e.g. lambda_ref_map_cat3176b.yaml); default: none",
+    )
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("-q", "--quiet", action="store_true")
     a = ap.parse_args(argv)
@@ -440,6 +445,11 @@ def main(argv=None) -> int:
         cmd_max=a.cmd_max,
         rate_limit=a.rate_limit,
     )
+    if a.reference_map:
+        # λ_ref(T_ice^opt = torque demand, N_e) of Sec. 6.3 (a bare name resolves in the node's config/)
+        params["mu_controller"]["ros__parameters"].update(
+            {"reference.source": "map", "reference.map_file": a.reference_map, "reference.torque_input": "demand"}
+        )
     sha = write_controller_yaml(out, params)
     files = {} if a.no_plots else _plots(res, outdir, out.stem)
     rep = _report(res, model, a.design_model, out, sha, files, outdir)
