@@ -42,6 +42,7 @@ setup(
             "bag_recover = lambda_experiments.bag_recover:main",
             "identify = lambda_experiments.identify_cli:main",
             "run = lambda_experiments.runner:main",
+            "prbs_source = lambda_experiments.prbs_source_node:main",
         ],
     },
 )
