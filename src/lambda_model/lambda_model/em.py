@@ -4,6 +4,11 @@
 inverter command [V] to the EM torque on the common shaft [N*m] (DC gain 2443 N*m/V, so 0.041 V
 gives 100 N*m, Sec. 5.7).  In the plant its output is limited by the rating: ``|M_em| <=
 min(M_rated, P_rated / omega_e)``.
+
+An identified model replaces Eq. 3.48 through the parameter file: ``em.model_file`` names an
+``identify`` ``model.yaml`` (3 poles, at most 1 zero, no delay) whose coefficients the loader
+writes into ``em.num``/``em.den`` (:mod:`lambda_model.parameters`), so every function here, the
+kernel's discretised G_elm and the linearisation use it.
 """
 
 from __future__ import annotations

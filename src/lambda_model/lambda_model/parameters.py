@@ -69,6 +69,11 @@ def _b(doc: str = "") -> Any:
     return field(metadata={"range": None, "unit": "", "doc": doc, "kind": bool})
 
 
+def _s(doc: str = "") -> Any:
+    """Declare an optional string field (default empty)."""
+    return field(default="", metadata={"range": None, "unit": "", "doc": doc, "kind": str, "optional": True})
+
+
 def _v(lo: float, hi: float, unit: str, n: int, doc: str = "") -> Any:
     """Declare a fixed-length float tuple field, each element within the range."""
     return field(metadata={"range": (lo, hi), "unit": unit, "doc": doc, "kind": tuple, "len": n})
@@ -282,6 +287,10 @@ class ElectricMotor:
     M_rated: float = _f(10.0, 1e4, "N*m", "rated torque")
     cmd_min: float = _f(-10.0, 0.0, "V", "lowest accepted inverter command")
     cmd_max: float = _f(0.0, 10.0, "V", "highest accepted inverter command")
+    model_file: str = _s(
+        "optional identify model.yaml (3 poles, <= 1 zero, no delay) whose num/den replace Eq. 3.48; "
+        "relative to the parameter file"
+    )
 
 
 @dataclass(frozen=True)
@@ -379,6 +388,8 @@ class Parameters:
         """
         sec = getattr(self, section)
         new = dataclasses.replace(sec, **values)
+        if section == "em" and values.get("model_file"):
+            new = _apply_em_model_file(new, Path.cwd())
         _validate_section(section, new)
         return dataclasses.replace(self, **{section: new})
 
@@ -387,6 +398,10 @@ def _check_value(path: str, f: dataclasses.Field, value: Any) -> Any:
     meta = f.metadata
     kind = meta["kind"]
     rng = meta["range"]
+    if kind is str:
+        if not isinstance(value, str):
+            raise ParameterError(f"{path}: value {value!r} is not a string")
+        return value
     if kind is bool:
         if not isinstance(value, bool):
             raise ParameterError(f"{path}: value {value!r} is not a boolean (true/false)")
@@ -465,6 +480,37 @@ _CLASSES = {
 }
 
 
+def _apply_em_model_file(sec: ElectricMotor, base: Path) -> ElectricMotor:
+    """Replace ``num``/``den`` of the EM section by an identified model (``em.model_file``).
+
+    The file is read with :func:`lambda_model.identification.model_file.load_identified_tf`; the
+    plant kernel holds the EM as three states (Eq. 3.48's structure), so the model must have three
+    poles, at most one zero and no input delay.  The path is kept resolved (absolute).
+    """
+    from lambda_model.identification.model_file import load_identified_tf
+
+    path = Path(sec.model_file).expanduser()
+    if not path.is_absolute():
+        path = (base / path).resolve()
+    try:
+        tf = load_identified_tf(path)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ParameterError(f"em.model_file: value {sec.model_file!r}: {exc}") from None
+    num = [float(v) for v in tf.num[0][0]]
+    den = [float(v) for v in tf.den[0][0]]
+    while len(num) > 1 and num[0] == 0.0:
+        num = num[1:]
+    if len(den) != 4 or len(num) > 2:
+        raise ParameterError(
+            f"em.model_file: value {sec.model_file!r}: the model has {len(den) - 1} poles and "
+            f"{len(num) - 1} zeros; the plant's EM (Eq. 3.48 structure) needs 3 poles and at most 1 zero"
+        )
+    num = [v / den[0] for v in num]
+    den = [v / den[0] for v in den]
+    num = [0.0] * (2 - len(num)) + num
+    return dataclasses.replace(sec, num=tuple(num), den=tuple(den), model_file=str(path))
+
+
 def parameters_from_dict(data: dict, source: str = "<dict>") -> Parameters:
     """Build and validate a parameter set from a nested mapping (the YAML's structure).
 
@@ -504,11 +550,17 @@ def parameters_from_dict(data: dict, source: str = "<dict>") -> Parameters:
             raise ParameterError(f"{name}.{extra[0]}: unknown field (value {raw[extra[0]]!r})")
         values = {}
         for fname, f in fields.items():
+            if fname not in raw and f.metadata.get("optional"):
+                continue
             if fname not in raw:
                 lo_hi = f.metadata["range"]
                 raise ParameterError(f"{name}.{fname}: missing (value None); allowed range {lo_hi}")
             values[fname] = _check_value(f"{name}.{fname}", f, raw[fname])
         sec = cls(**values)
+        if name == "em" and sec.model_file:
+            src = Path(source)
+            sec = _apply_em_model_file(sec, src.parent if src.is_file() else Path.cwd())
+            _validate_section(name, sec)
         _cross_checks(name, sec)
         sections[name] = sec
     return Parameters(**sections, source=source)
