@@ -134,6 +134,7 @@ class TestbedEmulator:
             self._cmd_messages[_dbc.pgn_of(m.frame_id)] = (key, m, vs, es)
         self.commands: dict[str, float] = {}
         self.command_time: dict[str, float] = {}
+        self.command_count: dict[str, int] = {}  # key -> frames that carried it (new-value detection)
         self.command_frames = 0
         self.command_rejected = 0
 
@@ -250,7 +251,7 @@ class TestbedEmulator:
         out = []
         for n in self.message_names:
             nxt = self._next_due.get(n)
-            if nxt is not None and t < nxt - 1e-12:
+            if nxt is not None and t < nxt - 1e-9:  # tolerance: a summed sim time lags its grid
                 continue
             period = self.periods[n]
             nxt = t + period if nxt is None else nxt + period
@@ -265,6 +266,7 @@ class TestbedEmulator:
         self._next_due.clear()
         self.commands.clear()
         self.command_time.clear()
+        self.command_count.clear()
 
     # ----------------------------------------------------------------- command frames -> SI
     def decode_command(self, msg: can.Message, t: float | None = None) -> dict[str, float] | None:
@@ -281,7 +283,9 @@ class TestbedEmulator:
         -------
         dict or None
             ``{"cmd": V, "em_enable": 0.0 or 1.0}`` or ``{"M_req": N*m}``; None for frames that
-            are not valid command frames.  The latest values are kept in :attr:`commands`.
+            are not valid command frames.  The latest values are kept in :attr:`commands`, their
+            reception time in :attr:`command_time` and the number of frames per key in
+            :attr:`command_count`.
         """
         if msg.is_error_frame or msg.is_remote_frame or not msg.is_extended_id:
             return None
@@ -315,6 +319,7 @@ class TestbedEmulator:
         self.commands.update(out)
         for k in out:
             self.command_time[k] = t
+            self.command_count[k] = self.command_count.get(k, 0) + 1
         self.command_frames += 1
         return out
 
