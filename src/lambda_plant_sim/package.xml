@@ -9,6 +9,7 @@
 
   <exec_depend>lambda_common</exec_depend>
   <exec_depend>lambda_model</exec_depend>
+  <exec_depend>can_gateway</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

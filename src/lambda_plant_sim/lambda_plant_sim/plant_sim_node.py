@@ -10,15 +10,35 @@ Modes
 -----
 real time (default)
     A wall timer at ``publish_rate_hz``; every tick advances the plant by one period (late
-    ticks catch up whole periods and are counted as missed).  Messages are stamped with the
-    node clock.
+    ticks catch up whole periods and are counted as missed: simulated time stays locked to the
+    wall clock).  Messages are stamped with the node clock.
 accelerated (``accelerated:=true``)
-    The wall timer runs ``rate_factor`` times faster and every tick publishes ``/clock`` with
-    the simulated time; run the rest of the graph with ``use_sim_time:=true``.  Messages are
-    stamped with the simulated time.
+    The wall timer runs ``rate_factor`` times faster and every tick advances exactly one period
+    and publishes ``/clock`` with the simulated time; run the rest of the graph with
+    ``use_sim_time:=true``.  When the machine cannot keep up, the simulation runs slower than
+    requested instead of skipping periods: the ``timing`` diagnostic reports the achieved rate
+    factor and the late ticks (:mod:`lambda_plant_sim.schedule`).  Messages are stamped with the
+    simulated time.
 lock-step (``lockstep:=true``)
     No timer: the owner calls :meth:`PlantSimNode.advance` (e.g. from a test) to step the plant
     by whole periods without waiting for wall time; ``/clock`` and stamps as in accelerated mode.
+
+Test-bed interface (``interface``)
+----------------------------------
+``topics`` (default)
+    Sensors are published on the contract topics, the EM command and the water-brake set-point
+    are subscribed.
+``can``
+    The test bed as CAN frames with the project DBC (:mod:`lambda_plant_sim.can_link`, the
+    encoder of :mod:`can_gateway.testbed_emulator`) on a python-can bus (``can.interface``:
+    ``virtual`` for tests/SIL, ``socketcan`` on a bench; ``can.channel``, ``can.bitrate``):
+    sensor frames at their DBC cycle times in simulated time, EM_COMMAND and WB_SETPOINT frames
+    from the gateway applied as plant inputs (same clamping/WARN rules as the topics).  The
+    test-bed topics are neither published nor subscribed; ``/sim/...``, ``/clock`` and the
+    governor set speed stay on topics.  A bus that cannot be opened is an ERROR diagnostic
+    (``can``) and is retried every 2 s.
+``both``
+    Topics and CAN (inputs from either: the newest value wins).
 
 Safety: non-finite commands are ignored, out-of-range ones clamped, both with a WARN
 diagnostic; a stale EM command (``command_timeout_s``) falls back to 0 V with a WARN; a
@@ -37,6 +57,7 @@ import time
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
+from can_gateway.quantities import DEFAULT_REFERENCE_TORQUE
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
@@ -60,7 +81,13 @@ _PARAM_DEFAULTS = {
     "load_law": "setpoint",
     "integration_step_s": 1e-3,
     "command_timeout_s": 0.0,
+    "interface": "topics",
+    "can.interface": "virtual",
+    "can.channel": "lambda_testbed",
+    "can.bitrate": 250000,
+    "can.reference_torque": DEFAULT_REFERENCE_TORQUE,  # [N*m] EEC1 torque reference (= the gateway's)
 }
+INTERFACES = ("topics", "can", "both")
 
 # parameters whose change rebuilds the plant (reset to the initial operating point)
 _REBUILD = {
@@ -77,6 +104,8 @@ _REBUILD = {
     "integration_step_s",
 }
 _RETIME = {"publish_rate_hz", "accelerated", "rate_factor", "lockstep"}
+_CAN = {"interface", "can.interface", "can.channel", "can.bitrate", "can.reference_torque"}
+_CAN_RETRY_S = 2.0  # [s] wall time between attempts to open the CAN bus
 
 
 def _check_parameter(name: str, value) -> str | None:
@@ -109,6 +138,21 @@ def _check_parameter(name: str, value) -> str | None:
         return f"{name}: value {value!r} is not a boolean"
     if name == "parameter_file" and not isinstance(value, str):
         return f"parameter_file: value {value!r} is not a string"
+    if name == "interface" and value not in INTERFACES:
+        return f"interface: value {value!r} not in {INTERFACES}"
+    if name == "can.interface":
+        import can
+
+        if not isinstance(value, str) or value not in can.VALID_INTERFACES:
+            return f"can.interface: {value!r} unknown; python-can knows {sorted(can.VALID_INTERFACES)}"
+    if name == "can.channel" and not (isinstance(value, str) and value.strip()):
+        return f"can.channel: value {value!r} must be a non-empty string"
+    if name == "can.bitrate" and not (
+        isinstance(value, int) and not isinstance(value, bool) and 10000 <= value <= 1000000
+    ):
+        return f"can.bitrate: value {value!r} outside [10000, 1000000] bit/s"
+    if name == "can.reference_torque" and not (finite(value) and value > 0.0):
+        return f"can.reference_torque: value {value!r} must be > 0 N*m"
     return None
 
 
@@ -126,9 +170,14 @@ class PlantSimNode(Node):
     CAT 3176B file), ``publish_rate_hz``, ``accelerated``, ``rate_factor``, ``lockstep``,
     ``seed``, ``noise``, ``delta_ew``, ``delta_pml``, ``delta_eta_is_t`` (Table 5.1),
     ``initial_speed_rpm``, ``initial_torque_nm``, ``initial_cmd_v``, ``load_law``
-    (``setpoint``/``propeller``), ``integration_step_s``, ``command_timeout_s``.
-    In-process use: :meth:`advance` steps whole periods in lock-step; :attr:`plant` is the
-    :class:`lambda_model.plant.HybridPlant`; :meth:`timing_stats` gives the real-time jitter.
+    (``setpoint``/``propeller``), ``integration_step_s``, ``command_timeout_s``, ``interface``
+    (``topics``/``can``/``both``), ``can.interface``, ``can.channel``, ``can.bitrate``,
+    ``can.reference_torque``.
+    In-process use: :meth:`advance` steps whole periods in lock-step (``publish_clock=False``
+    plus :meth:`publish_clock` lets a lock-step owner deliver the CAN side's topics before the
+    graph's clock moves on); :attr:`plant` is the :class:`lambda_model.plant.HybridPlant`;
+    :attr:`can_link` the :class:`lambda_plant_sim.can_link.PlantCanLink` (CAN modes);
+    :meth:`timing_stats` gives the timer's jitter, late ticks and achieved rate factor.
     """
 
     def __init__(self, **kwargs):
@@ -141,9 +190,13 @@ class PlantSimNode(Node):
         self._config_error: str | None = None
         self._period_count = 0
         self._timer = None
-        self._last_tick: float | None = None
-        self._periods: list[float] = []
-        self._missed = 0
+        self._schedule = None  # TickSchedule of the wall timer (None in lock-step)
+        self._stats_schedule = None  # the last timer's schedule (kept for timing_stats in lock-step)
+        self._timing_diag_at = 0.0
+        self.can_link = None
+        self._can_error: str | None = None
+        self._can_retry_at = 0.0
+        self._can_cfg: dict | None = None
         self._last_cmd_wall: float | None = None
         self._stale = False
         self._halted = False
@@ -151,11 +204,13 @@ class PlantSimNode(Node):
         self._make_publishers()
         self._make_subscriptions()
         self._build_plant()
+        self._configure_can()
         self._make_timer()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.diagnostics.set("inputs", OK, "no command received yet")
         self.get_logger().info(
-            f"plant_sim started ({self._mode()} mode, {self._p('publish_rate_hz'):.0f} Hz)"
+            f"plant_sim started ({self._mode()} mode, {self._p('publish_rate_hz'):.0f} Hz, "
+            f"test-bed interface {self._p('interface')})"
             + (f"; configuration error: {self._config_error}" if self._config_error else "")
         )
 
@@ -252,14 +307,15 @@ class PlantSimNode(Node):
             # callback) while the executor waits on the timer; the node destroys it at the end
             self._timer.cancel()
             self._timer = None
-        self._last_tick = None
-        self._periods = []
-        self._missed = 0
+        self._schedule = None
         if v["lockstep"]:
             return
-        period = 1.0 / float(v["publish_rate_hz"])
-        if v["accelerated"]:
-            period /= float(v["rate_factor"])
+        from lambda_plant_sim.schedule import TickSchedule
+
+        sim_period = 1.0 / float(v["publish_rate_hz"])
+        period = sim_period / float(v["rate_factor"]) if v["accelerated"] else sim_period
+        self._schedule = self._stats_schedule = TickSchedule(period, sim_period, bool(v["accelerated"]))
+        self._timing_diag_at = time.monotonic()
         # wall-clock timer in every mode: the simulator is the source of /clock
         from rclpy.clock import Clock, ClockType
 
@@ -284,9 +340,93 @@ class PlantSimNode(Node):
                     return SetParametersResult(successful=False, reason=str(exc))
             if not self._build_plant(overrides):
                 return SetParametersResult(successful=False, reason=self._config_error or "plant not built")
+        if names & _CAN:
+            self._configure_can({p.name: p.value for p in params})
         if names & _RETIME:
             self._make_timer({p.name: p.value for p in params})
         return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ CAN side
+    def _can_mode(self, overrides: dict | None = None) -> str:
+        return str((overrides or {}).get("interface", self._p("interface")))
+
+    def _configure_can(self, overrides: dict | None = None) -> None:
+        """Open (or close) the CAN link for the ``interface``/``can.*`` values (``overrides`` not yet set)."""
+        cfg = {n: self._p(n) for n in _CAN}
+        cfg.update({k: v for k, v in (overrides or {}).items() if k in _CAN})
+        with self._lock:
+            self._close_can()
+            self._can_cfg = cfg if cfg["interface"] in ("can", "both") else None
+            self._can_error = None
+            self._can_retry_at = 0.0
+        if self._can_cfg is None:
+            self.diagnostics.set("can", OK, "test-bed interface: topics only")
+            return
+        self._open_can()
+
+    def _open_can(self) -> None:
+        cfg = self._can_cfg
+        if cfg is None:
+            return
+        try:
+            from lambda_plant_sim.can_link import PlantCanLink, open_bus
+
+            bus = open_bus(cfg["can.interface"], cfg["can.channel"], int(cfg["can.bitrate"]))
+            p_amb = self.plant.params.ambient.p_amb if self.plant is not None else None
+            link = PlantCanLink(bus, reference_torque=float(cfg["can.reference_torque"]), p_amb=p_amb)
+        except Exception as exc:  # no such interface/channel, driver missing, ...: stay up, retry
+            with self._lock:
+                self._can_error = f"cannot open CAN bus {cfg['can.interface']} {cfg['can.channel']}: {exc}"
+                self._can_retry_at = time.monotonic() + _CAN_RETRY_S
+            self.diagnostics.set("can", ERROR, self._can_error + f" (retry every {_CAN_RETRY_S:.0f} s)")
+            return
+        with self._lock:
+            self.can_link = link
+            self._can_error = None
+        self.diagnostics.set("can", OK, f"test bed on CAN: {cfg['can.interface']} {cfg['can.channel']}")
+
+    def _close_can(self) -> None:
+        link, self.can_link = self.can_link, None
+        if link is not None:
+            try:
+                link.close()
+            except Exception:
+                pass
+
+    def _can_receive(self) -> None:
+        """Apply the command frames that arrived since the last period (under the lock)."""
+        link = self.can_link
+        if link is None:
+            if self._can_cfg is not None and time.monotonic() >= self._can_retry_at:
+                self._open_can()
+            return
+        try:
+            new = link.receive(self.plant.time)
+        except Exception as exc:
+            self.diagnostics.set("can", ERROR, f"CAN receive failed: {exc}")
+            return
+        if "cmd" in new:
+            self._apply_cmd(float(new["cmd"]))
+        if "M_req" in new:
+            self._apply_brake(float(new["M_req"]))
+
+    def _can_send(self, y: dict, o2: float) -> None:
+        link = self.can_link
+        if link is None:
+            return
+        from lambda_plant_sim.can_link import sensor_values
+
+        try:
+            link.send(y["t"], sensor_values(y, self.plant.params.ambient.p_amb, o2))
+        except Exception as exc:
+            self.diagnostics.set("can", ERROR, f"CAN send failed: {exc}")
+
+    def destroy_node(self):
+        """Close the CAN bus (CAN modes), then destroy the node."""
+        with self._lock:
+            self._can_cfg = None
+            self._close_can()
+        return super().destroy_node()
 
     # ------------------------------------------------------------------ inputs
     def _accept(self, name: str, value: float, lo: float, hi: float) -> float | None:
@@ -301,26 +441,34 @@ class PlantSimNode(Node):
             self.diagnostics.set("inputs", OK, "inputs in range")
         return value
 
+    def _apply_cmd(self, value: float) -> None:
+        """Apply an EM command [V] from a topic or a CAN frame (under the lock)."""
+        em = self.plant.params.em
+        v = self._accept("EM command [V]", value, em.cmd_min, em.cmd_max)
+        self._last_cmd_wall = time.monotonic()
+        if self._stale:
+            self._stale = False
+            self.diagnostics.set("inputs", OK, "EM command fresh again")
+        if v is not None:
+            self.plant.set_inputs(cmd_V=v)
+
+    def _apply_brake(self, value: float) -> None:
+        """Apply a water-brake set-point [N*m] from a topic or a CAN frame (under the lock)."""
+        v = self._accept("brake set-point [N*m]", value, 0.0, self.plant.params.waterbrake.M_max)
+        if v is not None:
+            self.plant.set_inputs(M_brake_set=v)
+
     def _on_cmd(self, msg) -> None:
         with self._lock:
-            if self.plant is None:
+            if self.plant is None or self._p("interface") == "can":
                 return
-            em = self.plant.params.em
-            v = self._accept("EM command [V]", float(msg.data), em.cmd_min, em.cmd_max)
-            self._last_cmd_wall = time.monotonic()
-            if self._stale:
-                self._stale = False
-                self.diagnostics.set("inputs", OK, "EM command fresh again")
-            if v is not None:
-                self.plant.set_inputs(cmd_V=v)
+            self._apply_cmd(float(msg.data))
 
     def _on_brake(self, msg) -> None:
         with self._lock:
-            if self.plant is None:
+            if self.plant is None or self._p("interface") == "can":
                 return
-            v = self._accept("brake set-point [N*m]", float(msg.data), 0.0, self.plant.params.waterbrake.M_max)
-            if v is not None:
-                self.plant.set_inputs(M_brake_set=v)
+            self._apply_brake(float(msg.data))
 
     def _on_speed(self, msg) -> None:
         with self._lock:
@@ -341,41 +489,60 @@ class PlantSimNode(Node):
 
     # ------------------------------------------------------------------ stepping
     def _on_timer(self) -> None:
-        """Advance the plant on the wall-clock schedule ``t0 + k * period``.
+        """Advance the plant on the wall-clock schedule (:class:`lambda_plant_sim.schedule.TickSchedule`).
 
-        A late tick advances every period due since the last one (counted as missed), so the
-        simulated time stays locked to the wall clock; the jitter is the deviation of the tick
-        intervals from the nominal period.
+        Real time: a late tick advances every period due since the last one (counted as missed),
+        so the simulated time stays locked to the wall clock.  Accelerated: exactly one period
+        per tick (late ticks counted, the achieved rate factor reported).  The jitter is the
+        deviation of the tick intervals from the nominal period.
         """
+        schedule = self._schedule
+        if schedule is None:
+            return
         now = time.monotonic()
-        v = self._timing_now
-        period = 1.0 / float(v["publish_rate_hz"])
-        if v["accelerated"]:
-            period /= float(v["rate_factor"])
-        if self._last_tick is None:  # first tick defines the schedule
-            self._t0 = now - period
-            self._k_done = 0
-        else:
-            self._periods.append(now - self._last_tick)
-            if len(self._periods) > 200000:
-                del self._periods[:100000]
-        self._last_tick = now
-        k_now = int(math.floor((now - self._t0) / period + 0.5))
-        n = max(k_now - self._k_done, 1)
-        self._missed += n - 1
-        self._k_done += n
-        self._t0 = min(self._t0, now - self._k_done * period)  # follow the earliest ticks
+        n = schedule.tick(now)
         self.advance(n)
+        if now - self._timing_diag_at >= 1.0:
+            self._timing_diag_at = now
+            self._report_timing(schedule, now)
 
-    def advance(self, n_periods: int = 1) -> bool:
+    def _report_timing(self, schedule, now: float) -> None:
+        v = self._timing_now
+        rate = schedule.window_rate_factor(now)
+        if schedule.accelerated:
+            req = float(v["rate_factor"])
+            level = OK if rate >= 0.9 * req else WARN
+            text = f"accelerated: achieved rate factor {rate:.2f} of {req:g} requested" + (
+                "" if level == OK else " (the machine cannot keep up: simulation runs slower)"
+            )
+        else:
+            level = OK if schedule.missed == 0 else WARN
+            text = f"real time: {schedule.missed} missed periods caught up"
+        self.diagnostics.set(
+            "timing",
+            level,
+            text,
+            achieved_rate_factor=f"{rate:.3f}",
+            achieved_rate_factor_total=f"{schedule.achieved_rate_factor(now):.3f}",
+            late_ticks=schedule.late_ticks,
+            missed_periods=schedule.missed,
+            ticks=schedule.ticks,
+        )
+
+    def advance(self, n_periods: int = 1, publish_clock: bool = True) -> bool:
         """Advance the plant by ``n_periods`` publication periods and publish once.
 
         Usable from a test in lock-step (``lockstep:=true``) without waiting for wall time.
+        In the CAN modes the command frames that arrived are applied first, and the sensor
+        frames due at the new time are sent after the step (before the topics and ``/clock``).
 
         Parameters
         ----------
         n_periods : int
             Whole periods of ``1 / publish_rate_hz`` simulated time.
+        publish_clock : bool
+            Publish ``/clock`` (lock-step/accelerated).  A lock-step owner may pass False, wait
+            until the CAN side's consumers have the new frames, then call :meth:`publish_clock`.
 
         Returns
         -------
@@ -386,6 +553,8 @@ class PlantSimNode(Node):
             plant = self.plant
             if plant is None or self._halted:
                 return False
+            if self._can_cfg is not None:
+                self._can_receive()
             self._check_stale()
             dt = float(n_periods) / float(self._timing_now["publish_rate_hz"])
             try:
@@ -403,7 +572,7 @@ class PlantSimNode(Node):
                 )
                 self.get_logger().error("plant state became non-finite; publication stopped")
                 return False
-            self._publish(y)
+            self._publish(y, publish_clock)
             in_map = bool(y["compressor_in_map"])
             if not in_map and not self._out_of_map:
                 self.diagnostics.set("plant", WARN, "compressor outside its map (flow clamped)", t_sim=plant.time)
@@ -417,26 +586,63 @@ class PlantSimNode(Node):
                     N_e_rpm=f"{y['N_e'] / RPM:.1f}",
                     lambda_cyl=f"{y['lambda_cyl']:.3f}",
                     compressor_in_map=str(bool(y["compressor_in_map"])),
-                    missed_periods=self._missed,
+                    missed_periods=self._schedule.missed if self._schedule is not None else 0,
                 )
+                self._report_can()
             return True
+
+    def publish_clock(self) -> None:
+        """Publish ``/clock`` with the plant's time (lock-step/accelerated; see :meth:`advance`)."""
+        from rosgraph_msgs.msg import Clock
+
+        with self._lock:
+            if self.plant is None or not (self._timing_now["accelerated"] or self._timing_now["lockstep"]):
+                return
+            self._pub["clock"].publish(Clock(clock=self._stamp(self.plant.time)))
+
+    def _report_can(self) -> None:
+        link = self.can_link
+        if link is None or self._can_cfg is None:
+            return
+        level = OK if link.send_failed == 0 and link.command_rejected == 0 else WARN
+        self.diagnostics.set(
+            "can",
+            level,
+            f"test bed on CAN: {self._can_cfg['can.interface']} {self._can_cfg['can.channel']}",
+            frames_sent=link.sent,
+            send_failed=link.send_failed,
+            command_frames=link.port.emulator.command_frames,
+            command_rejected=link.command_rejected,
+        )
 
     def _stamp(self, t_sim: float):
         if self._timing_now["accelerated"] or self._timing_now["lockstep"]:
             from builtin_interfaces.msg import Time
 
-            sec = int(math.floor(t_sim))
-            return Time(sec=sec, nanosec=int(round((t_sim - sec) * 1e9)) % 1000000000)
+            # whole nanoseconds first: a summed time just below a second must not lose that second
+            sec, nanosec = divmod(int(round(t_sim * 1e9)), 1000000000)
+            return Time(sec=sec, nanosec=nanosec)
         return self.get_clock().now().to_msg()
 
-    def _publish(self, y: dict) -> None:
+    def _publish(self, y: dict, publish_clock: bool = True) -> None:
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import FluidPressure, JointState, Temperature
         from std_msgs.msg import Float64
 
+        from lambda_model.fuel import o2_volume_fraction
+
+        f = self.plant.params.fuel
+        o2 = 100.0 * o2_volume_fraction(y["lambda_sensor_meas"], f.carbon_pct, f.hydrogen_pct, f.M_C, f.M_H)
         stamp = self._stamp(y["t"])
-        if self._timing_now["accelerated"] or self._timing_now["lockstep"]:
+        if self._can_cfg is not None:
+            self._can_send(y, o2)  # before /clock: the gateway may decode while the graph's clock moves
+        sim_time = self._timing_now["accelerated"] or self._timing_now["lockstep"]
+        if sim_time and publish_clock:
             self._pub["clock"].publish(Clock(clock=stamp))
+        for key, name in (("sim_lambda", "lambda_cyl"), ("sim_fuel", "m_f"), ("sim_air", "m_air")):
+            self._pub[key].publish(Float64(data=float(y[name])))
+        if self._can_cfg is not None and self._can_cfg["interface"] == "can":
+            return  # the test-bed signals went out as CAN frames only
         s = self.plant.params.sensors
         js = JointState()
         js.header.stamp = stamp
@@ -455,40 +661,39 @@ class PlantSimNode(Node):
         tm.temperature = y["T_im_meas"] - 273.15
         tm.variance = s.sigma_T_im**2
         self._pub["T_im"].publish(tm)
-        from lambda_model.fuel import o2_volume_fraction
-
-        f = self.plant.params.fuel
-        o2 = 100.0 * o2_volume_fraction(y["lambda_sensor_meas"], f.carbon_pct, f.hydrogen_pct, f.M_C, f.M_H)
         self._pub["o2"].publish(Float64(data=float(o2)))
         for key, name in (
             ("lambda", "lambda_sensor_meas"),
             ("nox", "NOx_meas"),
             ("opacity", "opacity_meas"),
             ("brake", "M_brake_meas"),
-            ("sim_lambda", "lambda_cyl"),
-            ("sim_fuel", "m_f"),
-            ("sim_air", "m_air"),
         ):
             self._pub[key].publish(Float64(data=float(y[name])))
 
     # ------------------------------------------------------------------ statistics
     def timing_stats(self) -> dict:
-        """Real-time statistics of the timer.
+        """Real-time statistics of the timer (the last one's after a switch to lock-step).
 
         Returns
         -------
         dict
             ``periods`` (ticks), ``nominal_s`` (period), ``jitter_p50_s``, ``jitter_p99_s``,
             ``jitter_max_s`` (absolute deviation of the tick intervals from the period) and
-            ``missed_periods`` (periods advanced without a tick of their own).
+            ``missed_periods`` (real time: periods advanced without a tick of their own),
+            ``late_ticks`` (accelerated: ticks more than half a period behind their slot),
+            ``ticks``, ``periods_advanced`` and ``achieved_rate_factor`` (simulated over wall
+            time since the first tick).
         """
         import numpy as np
 
-        per = np.asarray(self._periods, dtype=float)
+        sch = self._stats_schedule
+        per = np.asarray(sch.intervals if sch is not None else [], dtype=float)
         v = self._timing_now
         nominal = 1.0 / float(v["publish_rate_hz"])
         if v["accelerated"]:
             nominal /= float(v["rate_factor"])
+        if sch is not None:
+            nominal = sch.wall_period_s
         jit = np.abs(per - nominal) if per.size else np.zeros(1)
         return {
             "periods": int(per.size),
@@ -496,7 +701,11 @@ class PlantSimNode(Node):
             "jitter_p50_s": float(np.percentile(jit, 50)),
             "jitter_p99_s": float(np.percentile(jit, 99)),
             "jitter_max_s": float(jit.max()),
-            "missed_periods": int(self._missed),
+            "missed_periods": int(sch.missed) if sch is not None else 0,
+            "late_ticks": int(sch.late_ticks) if sch is not None else 0,
+            "ticks": int(sch.ticks) if sch is not None else 0,
+            "periods_advanced": int(sch.periods_advanced) if sch is not None else 0,
+            "achieved_rate_factor": float(sch.achieved_rate_factor()) if sch is not None else math.nan,
         }
 
 

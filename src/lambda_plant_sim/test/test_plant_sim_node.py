@@ -197,3 +197,31 @@ def test_stale_em_command_falls_back_to_zero(ros):
     node.advance(1)
     assert node.plant.inputs["cmd_V"] == 0.0
     assert "stale" in node.diagnostics.get("inputs")[1]
+
+
+def test_accelerated_mode_advances_one_period_per_tick_when_it_cannot_keep_up(ros):
+    """A wall period far below a tick's cost: every /clock step is still exactly one period."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    clocks = []
+    sink = ros.node("clock_sink")
+    qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST, depth=10000)
+    sink.create_subscription(Clock, contract.CLOCK.name, clocks.append, qos)
+    # 100 Hz simulated, rate factor 1000: a 10 us wall period the machine cannot hold
+    node = _node(ros, accelerated=True, rate_factor=1000.0, publish_rate_hz=100.0, noise=False)
+    assert ros.wait_for(lambda: len(clocks) >= 200 and node.diagnostics.get("timing") is not None, 30.0)
+    node.set_parameters([Parameter("lockstep", value=True)])  # stop the timer
+    ros.wait_for(lambda: False, 0.2)  # a tick in flight finishes
+    stats = node.timing_stats()
+    # the multi-threaded executor may hand the callbacks over out of order: sort by time
+    t = sorted(m.clock.sec + m.clock.nanosec * 1e-9 for m in clocks)
+    steps = {round((b - a) / 0.01, 6) for a, b in zip(t, t[1:], strict=False)}
+    assert steps == {1.0}, steps  # no catch-up jumps
+    assert stats["periods_advanced"] == stats["ticks"] and stats["missed_periods"] == 0
+    assert stats["late_ticks"] > 0
+    assert 0.0 < stats["achieved_rate_factor"] < 1000.0
+    assert node.plant.time == pytest.approx(stats["ticks"] * 0.01, abs=1e-9)
+    level, msg, values = node.diagnostics.get("timing")
+    assert level == WARN and "cannot keep up" in msg
+    assert int(values["late_ticks"]) > 0 and 0.0 < float(values["achieved_rate_factor"]) < 1000.0
