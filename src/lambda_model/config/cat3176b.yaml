@@ -107,8 +107,13 @@ ecu:
   K_i: 2.0e-4         # kg/s per rad; ASSUMPTION
   K_a: 0.0            # kg/s per rad/s^2, acceleration damping (off; the fuel cut acts on acceleration)
   tau_a: 0.02         # s, acceleration estimate filter; ASSUMPTION
-  a_cut: 20.0         # rad/s^2, injections stop above this acceleration ([T] Sec. 2.1); ASSUMPTION
-  a_resume: 5.0       # rad/s^2, the cut ends below this acceleration; ASSUMPTION
+  # fuel cut on fast load reductions ([T] Sec. 2.1): trigger on overspeed AND acceleration, hold at
+  # least t_cut_min and until the overspeed is being recovered, then re-enable the cylinders over t_ramp
+  a_cut: 20.0         # rad/s^2, trigger acceleration (190 rpm/s; a load step, not speed noise); ASSUMPTION
+  e_cut_on: 0.5       # rad/s, trigger overspeed (4.8 rpm above the set speed); ASSUMPTION
+  a_resume: -20.0     # rad/s^2, the cut may end once the engine decelerates faster than this; ASSUMPTION
+  e_cut_off: 0.0      # rad/s, or once the speed is back at the set speed; ASSUMPTION
+  t_cut_min: 0.03     # s, minimum cut; ASSUMPTION
   T_track: 0.1        # s, integral tracks the applied fuel at the limits (bumpless); ASSUMPTION
   t_ramp: 0.05        # s, cut-out cylinders re-enabled over this time after a fuel cut; ASSUMPTION
   t_rearm: 1.0        # s, lock-out before the next fuel cut; ASSUMPTION
@@ -134,8 +139,8 @@ propeller:
   C_p: 0.01467        # N*m/(rad/s)^2, [T] Table 5.3
 
 sensors:
-  tau_lambda: 0.08    # s, wide-band probe response (t63 70-100 ms); ASSUMPTION
-  lambda_max: 12.0    # upper end of the probe/analyser range; ASSUMPTION
+  tau_lambda: 0.08    # s, wide-band probe response (t63 70-100 ms), first-order lag on its O2 signal; ASSUMPTION
+  lambda_max: 12.0    # probe/analyser measuring-range maximum: leaner gas and pure air (fuel cut) read 12; ASSUMPTION
   tau_nox_delay: 1.0  # s, NOx analyser sampling line; ASSUMPTION
   tau_nox: 0.3        # s; ASSUMPTION
   tau_opacity_delay: 8.0  # s, opacity ~7 s behind NOx [T] Sec. 7.1

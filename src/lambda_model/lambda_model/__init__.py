@@ -34,11 +34,15 @@ Fuel -- :mod:`lambda_model.fuel`: ``afr_stoichiometric(C%, H%)`` (2.91-2.93),
 
 ECU (in the kernel): PI speed governor (``ecu.K_p, K_i``; integral with back-calculation
 tracking ``T_track``), full-load and optional smoke (boost) limiter, and the fuel cut of
-Sec. 2.1: above the set speed an acceleration > ``a_cut`` stops all injections until it falls
-below ``a_resume``, then the cut-out cylinders are re-enabled over ``t_ramp`` (re-armed after
-``t_rearm``).  Firing cylinders keep the governor's quantity, so ``lambda_cyl`` (the burning
-charge) does not spike while ``lambda_exh``/``lambda_sensor`` (the exhaust, with the air of the
-unfired cylinders) do.  Demands below ``engine.q_min`` per injection inject nothing.
+Sec. 2.1: on a fast load reduction (overspeed > ``e_cut_on`` and acceleration > ``a_cut``) all
+injections stop for at least ``t_cut_min`` and until the overspeed is being recovered (overspeed
+< ``e_cut_off`` or acceleration < ``a_resume``); the cut-out cylinders are then re-enabled over
+``t_ramp`` (re-armed ``t_rearm`` later).  Firing cylinders keep the governor's quantity, so
+``lambda_cyl`` (the burning charge) does not spike while ``lambda_exh``/``lambda_sensor`` (the
+exhaust, with the air of the unfired cylinders) do.  The probe path carries the valve gas to the
+probe as plug flow (manifold residence ``m_em / m_t`` + duct); the probe's first-order lag
+``tau_lambda`` acts on its O2 signal (linear in the fuel fraction) and it reads at most
+``sensors.lambda_max`` (pure air).  Demands below ``engine.q_min`` per injection inject nothing.
 
 Plant -- :mod:`lambda_model.plant`
     ``plant = HybridPlant(p, uncertainty=Uncertainty(delta_ew=0., delta_pml=0.,

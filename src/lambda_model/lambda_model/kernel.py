@@ -67,7 +67,7 @@ X_GOV_I = 11  # governor integral [kg/s]
 X_A_F = 12  # filtered shaft acceleration [rad/s^2]
 X_CUT = 13  # fraction of injections cut out by the ECU (0: all fire, 1: fuel cut) [-]
 X_F_EM = 14  # fuel mass fraction of the exhaust-manifold gas [-]
-X_LAM_S = 15  # lambda probe output (lagged) [-]
+X_LAM_S = 15  # lambda probe output [-] (lambda of X_F_S, clipped to the probe range)
 X_NOX = 16  # NOx analyser output [ppm]
 X_OPA = 17  # opacity meter output [%]
 X_LAM_CYL = 18  # in-cylinder lambda of the burning charge [-]
@@ -76,7 +76,9 @@ X_ETA_C = 20  # compressor efficiency of the previous step (2.11) [-]
 X_T = 21  # time [s]
 X_CUT_HOLD = 22  # fuel cut held (0/1)
 X_REARM = 23  # time until the fuel cut can trigger again [s]
-N_X = 24
+X_T_CUT = 24  # time since the current fuel cut started [s]
+X_F_S = 25  # fuel mass fraction seen by the probe's sensing cell (lagged, ~ O2 concentration) [-]
+N_X = 26
 
 # ---------------------------------------------------------------------------- inputs
 U_M_SET = 0  # brake torque set-point [N*m]
@@ -89,7 +91,7 @@ B_MF = 0  # injected fuel flow
 B_ME = 1  # cylinder air flow at the manifold outlet
 B_LAM = 2  # in-cylinder lambda
 B_TAC = 3  # cooler outlet temperature
-B_LAM_EM = 4  # exhaust-manifold outlet lambda (duct)
+B_F_DUCT = 4  # fuel mass fraction of the gas at the exhaust valves (transport to the probe)
 B_NOX = 5  # raw NOx at the probe
 B_OPA = 6  # raw opacity at the probe
 B_MF_CYL = 7  # fuel per firing cylinder, as total-flow equivalent
@@ -176,7 +178,10 @@ P_Q_MIN = 76  # smallest injectable fuel quantity per injection [kg]
 P_T_TRACK = 77  # governor anti-windup tracking time [s]
 P_T_RAMP = 78  # cut-out ramp-in time after a fuel cut [s]
 P_T_REARM = 79  # lock-out before the next fuel cut [s]
-N_P = 80
+P_E_CUT_ON = 80  # overspeed above which the fuel cut may trigger [rad/s]
+P_E_CUT_OFF = 81  # overspeed below which the fuel cut may end [rad/s]
+P_T_CUT_MIN = 82  # minimum duration of a fuel cut [s]
+N_P = 83
 
 # ---------------------------------------------------------------------------- outputs
 Y_T = 0
@@ -564,18 +569,24 @@ def run(x, buf, head, P, T, EM, U, n_steps, dt, n_sub, Y, k0):
         e_w = w_set - w_e
         m_dem = P[P_KP] * e_w + x[X_GOV_I] - P[P_KA] * x[X_A_F]
         m_max = (P[P_M_FL] + m_loss(P, w_abs)) * w_abs / (P[P_EW] * H)
-        # fuel cut (Sec. 2.1): above the set speed the ECU senses the acceleration of a load
-        # rejection (a_f > a_cut) and stops all injections until the acceleration has subsided
-        # (a_f < a_resume); the cut-out cylinders are then re-enabled over t_ramp, and the cut
-        # is re-armed t_rearm later.  The firing cylinders keep the governor's quantity, so the
-        # burning charge keeps its lambda while unfired cylinders pump air into the exhaust:
-        # the physical probe spikes, the in-cylinder lambda does not.
+        # fuel cut (Sec. 2.1, "the ECU senses the acceleration and drastically reduces the injected
+        # fuel or even stops fuelling"): on a fast load reduction -- overspeed above e_cut_on AND
+        # acceleration above a_cut -- all injections stop.  The cut lasts at least t_cut_min and
+        # until the overspeed is being recovered: overspeed below e_cut_off OR acceleration below
+        # a_resume (hysteresis on both).  The cut-out cylinders are then re-enabled over t_ramp;
+        # the cut re-arms t_rearm after it has ended.  Firing cylinders keep the governor's
+        # quantity, so the burning charge keeps its lambda while unfired cylinders pump air into
+        # the exhaust: the physical probe spikes, the in-cylinder lambda does not.
+        e_over = w_e - w_set
         hold = x[X_CUT_HOLD] > 0.5
+        t_cut = x[X_T_CUT]
         if hold:
-            if x[X_A_F] < P[P_A_RES]:
+            t_cut += dt
+            if t_cut >= P[P_T_CUT_MIN] - 0.5 * dt and (e_over < P[P_E_CUT_OFF] or x[X_A_F] < P[P_A_RES]):
                 hold = False
-        elif x[X_REARM] <= 0.0 and x[X_A_F] > P[P_A_CUT] and w_e > w_set:
+        elif x[X_REARM] <= 0.0 and x[X_A_F] > P[P_A_CUT] and e_over > P[P_E_CUT_ON]:
             hold = True
+            t_cut = 0.0
         if hold:
             c_cut = 1.0
         else:
@@ -645,13 +656,23 @@ def run(x, buf, head, P, T, EM, U, n_steps, dt, n_sub, Y, k0):
         buf[B_LAM, head] = lam_cyl
 
         # ---------------- exhaust gas composition, duct, probe, analysers (Sec. 2.1, 7.1)
+        # Probe path (Sec. 2.1: wide-band probe ~1 m after the valves).  The gas of a cycle travels
+        # from the valves through the manifold and the turbine to the probe as a slug (plug flow:
+        # residence time m_em / m_t, then the duct), so the air of unfired cylinders reaches the
+        # probe undiluted by the well-mixed volume of 3.14-3.16 (which still sets the manifold's
+        # pressure, temperature and the analysers' composition).  The probe senses the O2
+        # concentration in its measuring cell, linear in the fuel fraction f of a lean exhaust
+        # (w_O2 = 0.232 (1 - (1 + AFR_st) f)); its first-order lag acts on f, and lambda is its
+        # characteristic of the lagged f, clipped to the measuring range lambda_max (pure air reads
+        # lambda_max).  At an operating point this is the same small-signal lag as one on lambda.
         f_em = x[X_F_EM]
         lam_em = lambda_from_fuel_fraction(f_em, AFR, lam_max)
-        buf[B_LAM_EM, head] = lam_em
+        buf[B_F_DUCT, head] = f_out
         T_to = y[Y_T_EM] * (1.0 - y[Y_ETA_T] * (1.0 - max(y[Y_PI_T], 1.0) ** (-(P[P_GAM_G] - 1.0) / P[P_GAM_G])))
         rho_to = P[P_P_AMB] / (P[P_R_G] * T_to)
         tau_duct = P[P_L_SENS] * P[P_A_EXH] * rho_to / max(y[Y_M_T], 1e-3)
-        lam_probe_in = _read(buf, B_LAM_EM, head, L, tau_duct / dt)
+        tau_em = x[X_M_EM] / max(y[Y_M_T], 1e-3)  # manifold residence time (plug flow)
+        f_probe_in = _read(buf, B_F_DUCT, head, L, (tau_em + tau_duct) / dt)
         lam_for_maps = max(lam_em, 1.0)
         nox_raw = max(P[P_NOX_K] / lam_for_maps + P[P_NOX_0], 0.0)
         opa_raw = P[P_OPA_BIAS] + P[P_OPA_MAX] * math.exp(-(lam_for_maps - P[P_OPA_L0]) / P[P_OPA_S])
@@ -712,11 +733,13 @@ def run(x, buf, head, P, T, EM, U, n_steps, dt, n_sub, Y, k0):
         x[X_A_F] = x[X_A_F] + a_a * (dw_e - x[X_A_F])
         x[X_CUT] = c_cut
         x[X_CUT_HOLD] = 1.0 if hold else 0.0
+        x[X_T_CUT] = t_cut
         x[X_REARM] = P[P_T_REARM] if cut else max(x[X_REARM] - dt, 0.0)
         m_in = m_e + m_f_burn
         x[X_F_EM] = x[X_F_EM] + dt * m_in * (f_out - f_em) / x[X_M_EM]  # composition of the manifold
         a_l = 1.0 - math.exp(-dt / P[P_TAU_LAM])
-        x[X_LAM_S] = x[X_LAM_S] + a_l * (lam_probe_in - x[X_LAM_S])
+        x[X_F_S] = x[X_F_S] + a_l * (f_probe_in - x[X_F_S])
+        x[X_LAM_S] = lambda_from_fuel_fraction(x[X_F_S], AFR, lam_max)
         a_n = 1.0 - math.exp(-dt / P[P_TAU_NOX])
         x[X_NOX] = x[X_NOX] + a_n * (nox_in - x[X_NOX])
         a_o = 1.0 - math.exp(-dt / P[P_TAU_OPA])

@@ -269,7 +269,10 @@ class ECU:
     K_a: float = _f(0.0, 1e-2, "kg/s per rad/s^2", "governor acceleration (derivative) gain")
     tau_a: float = _f(1e-3, 1.0, "s", "acceleration estimate filter")
     a_cut: float = _f(0.0, 1e4, "rad/s^2", "acceleration above which all injections stop (Sec. 2.1)")
-    a_resume: float = _f(0.0, 1e4, "rad/s^2", "acceleration below which the cut ends")
+    a_resume: float = _f(-1e4, 1e4, "rad/s^2", "the cut may end once the acceleration is below this")
+    e_cut_on: float = _f(0.0, 100.0, "rad/s", "overspeed above which the fuel cut may trigger")
+    e_cut_off: float = _f(-100.0, 100.0, "rad/s", "the cut may end once the overspeed is below this")
+    t_cut_min: float = _f(0.0, 10.0, "s", "minimum duration of a fuel cut")
     T_track: float = _f(1e-3, 10.0, "s", "anti-windup tracking time of the governor integral")
     t_ramp: float = _f(1e-3, 10.0, "s", "cylinder cut-out ramp-in time after a fuel cut")
     t_rearm: float = _f(0.0, 60.0, "s", "lock-out before the fuel cut can trigger again")
@@ -452,6 +455,8 @@ def _cross_checks(name: str, sec) -> None:
         raise ParameterError("em.den[0]: value 0.0 not allowed (leading denominator coefficient)")
     if name == "ecu" and sec.a_resume > sec.a_cut:
         raise ParameterError(f"ecu.a_resume: value {sec.a_resume} must not exceed ecu.a_cut = {sec.a_cut}")
+    if name == "ecu" and sec.e_cut_off > sec.e_cut_on:
+        raise ParameterError(f"ecu.e_cut_off: value {sec.e_cut_off} must not exceed ecu.e_cut_on = {sec.e_cut_on}")
     if name == "uncertainty":
         for f in dataclasses.fields(sec):
             lo, hi = getattr(sec, f.name)

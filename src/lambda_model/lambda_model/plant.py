@@ -130,6 +130,7 @@ def pack_parameters(params, uncertainty: Uncertainty = NOMINAL, load_law: str = 
     P[K.P_KP], P[K.P_KI], P[K.P_KA], P[K.P_TAU_A] = c.K_p, c.K_i, c.K_a, c.tau_a
     P[K.P_A_CUT], P[K.P_A_RES], P[K.P_T_TRACK] = c.a_cut, c.a_resume, c.T_track
     P[K.P_T_RAMP], P[K.P_T_REARM] = c.t_ramp, c.t_rearm
+    P[K.P_E_CUT_ON], P[K.P_E_CUT_OFF], P[K.P_T_CUT_MIN] = c.e_cut_on, c.e_cut_off, c.t_cut_min
     P[K.P_BOOST], P[K.P_LAM_LIM] = float(c.boost_limiter), c.lambda_limit
     P[K.P_P_EM_RATED], P[K.P_M_EM_RATED] = params.em.P_rated, params.em.M_rated
     b = params.waterbrake
@@ -357,6 +358,7 @@ class HybridPlant:
         x[K.X_EM0 : K.X_EM0 + 3] = np.linalg.solve(np.eye(3) - Ad, Bd * self._u[1])
         x[K.X_F_EM] = f
         x[K.X_LAM_S] = lam_c
+        x[K.X_F_S] = f  # probe cell (lag on the fuel fraction ~ O2, see the kernel)
         lm = max(lam, 1.0)
         s = p.sensors
         nox = max(s.nox_k / lm + s.nox_0, 0.0)
@@ -375,7 +377,7 @@ class HybridPlant:
         b[K.B_ME] = m_e
         b[K.B_LAM] = lam
         b[K.B_TAC] = y[K.Y_T_AC]
-        b[K.B_LAM_EM] = lam_c
+        b[K.B_F_DUCT] = f
         b[K.B_NOX] = nox
         b[K.B_OPA] = opa
         self._finite = True
