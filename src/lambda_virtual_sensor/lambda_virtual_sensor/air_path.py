@@ -146,9 +146,7 @@ def compressor_pressure_ratio(p_im: float, m_c: float, eta_c: float, k: AirPathC
     return (p_im + k.zeta * 0.5 * rho3 * c3 * c3 + k.k_dac * m_c * m_c) / k.p_amb  # (2.9)
 
 
-def cooler_outlet_temperature(
-    Pi_c: float, eta_c: float, m_c: float, k: AirPathConstants
-) -> tuple[float, float]:
+def cooler_outlet_temperature(Pi_c: float, eta_c: float, m_c: float, k: AirPathConstants) -> tuple[float, float]:
     """Compressor outlet and air-cooler outlet temperatures, Eqs. 2.16-2.18.
 
     Returns
@@ -164,9 +162,7 @@ def cooler_outlet_temperature(
     return T_c, ef * k.T_w + (1.0 - ef) * T_c  # (2.18)
 
 
-def charge_air_delay(
-    p_im: float, Pi_c: float, eta_c: float, T_ac: float, m_c: float, k: AirPathConstants
-) -> float:
+def charge_air_delay(p_im: float, Pi_c: float, eta_c: float, T_ac: float, m_c: float, k: AirPathConstants) -> float:
     """Transport delay compressor outlet -> manifold, ``tau_ad + tau_ac`` (Eqs. 2.98-2.99) [s].
 
     ``tau_ad = L_ad / c_3`` with ``c_3`` from 2.10; ``tau_ac = L_ac A_ac rho_av / m_c`` with

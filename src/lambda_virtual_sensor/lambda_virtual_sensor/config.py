@@ -55,6 +55,11 @@ class EstimatorConfig:
         Inertia between crank and torque measurement (2.88) [kg m^2]; 0 for the engine torque.
     m_f_min : float
         Below this fuel flow no cylinder fires: lambda of the last burning charge is held [kg/s].
+    t_cut_hold : float
+        After a fuel cut (no combustion) the held lambda is kept this long after combustion resumes:
+        the ECU re-enables the cut-out cylinders over its resume ramp, and the torque then measures
+        the fuel of the firing cylinders *and* the number firing, which four inputs cannot separate
+        (the total-flow lambda would overshoot); it also lets the gated fuel filter settle [s].
     lambda_max : float
         Upper clip of the published estimate [-].
     tau_ntc : float
@@ -73,6 +78,7 @@ class EstimatorConfig:
     tau_fuel: float = _r(0.1, 0.0, 10.0, "s", "fuel estimate low-pass time constant")
     J_w: float = _r(0.0, 0.0, 100.0, "kg m^2", "inertia between crank and torque measurement (2.88)")
     m_f_min: float = _r(2e-4, 0.0, 0.01, "kg/s", "no-combustion threshold")
+    t_cut_hold: float = _r(0.2, 0.0, 5.0, "s", "lambda hold after combustion resumes from a fuel cut")
     lambda_max: float = _r(12.0, 1.0, 100.0, "1", "upper clip of the estimate")
     tau_ntc: float = _r(0.3, 1e-3, 10.0, "s", "N_tc-only power-balance filter (4.30)")
 
@@ -108,8 +114,7 @@ def validate_config(cfg: EstimatorConfig) -> list[str]:
             reasons.append(f"eta_v_min: value {cfg.eta_v_min} must be below eta_v_max = {cfg.eta_v_max}")
         if not cfg.eta_v_min <= cfg.eta_v0 <= cfg.eta_v_max:
             reasons.append(
-                f"eta_v0: value {cfg.eta_v0} outside [eta_v_min, eta_v_max] = "
-                f"[{cfg.eta_v_min}, {cfg.eta_v_max}]"
+                f"eta_v0: value {cfg.eta_v0} outside [eta_v_min, eta_v_max] = [{cfg.eta_v_min}, {cfg.eta_v_max}]"
             )
         if cfg.P_min >= cfg.P0:
             reasons.append(f"P_min: value {cfg.P_min} must be below P0 = {cfg.P0}")

@@ -15,9 +15,13 @@ Per sample (Fig. 2.1):
    now (published as the fuel-flow estimate); both low-pass filtered (``tau_fuel``: noise
    against delay, Sec. 2.6).
 4. ``lambda_fc = m_e / (m_f AFR_st)`` (2.94) mixed with the residual gas of the previous cycle
-   (2.95-2.97).  While no cylinder fires (fuel estimate below ``m_f_min``: the ECU's fuel cut on
-   load reductions, Sec. 2.1) lambda of the last burning charge is held, so the physical sensor's
-   spikes are not reproduced.
+   (2.95-2.97).  While no cylinder fires (fuel estimate below ``m_f_min``, i.e. the measured
+   torque is the motoring torque: the ECU's fuel cut on load reductions, Sec. 2.1) lambda of the
+   last burning charge is held, and it stays held for ``t_cut_hold`` after combustion resumes:
+   the ECU re-enables the cut-out cylinders over a ramp, during which the torque says how much
+   fuel burns in total but not in how many cylinders, so ``m_e / (m_f AFR_st)`` would be the
+   exhaust's (partly unfired) lambda, not the burning charge's.  The physical sensor's spikes are
+   therefore not reproduced.
 
 The estimator reads measurements only; the plant's physics it shares are the compressor map,
 the parameter file's geometry and the nominal Willans and volumetric-efficiency shapes.
@@ -128,12 +132,11 @@ class FourInputEstimator:
         self._fuel_pub = LowPass(cfg.tau_fuel)
         self._fuel_burn = LowPass(cfg.tau_fuel)
         self._combustion = True
+        self._t_resumed: float | None = None  # time combustion resumed after a fuel cut
         self._lam = math.nan
         self.last: Estimate | None = None
 
-    def update(
-        self, t: float, N_e: float, N_tc: float, p_im: float, T_e: float, T_im: float | None = None
-    ) -> Estimate:
+    def update(self, t: float, N_e: float, N_tc: float, p_im: float, T_e: float, T_im: float | None = None) -> Estimate:
         """Process one sample and return the estimate.
 
         Parameters
@@ -197,6 +200,9 @@ class FourInputEstimator:
 
         # ---- lambda (2.94-2.97)
         combustion = m_f_burn >= cfg.m_f_min
+        if combustion and not self._combustion:
+            self._t_resumed = t  # cut-out cylinders are being re-enabled from now on
+        resuming = combustion and self._t_resumed is not None and t - self._t_resumed < cfg.t_cut_hold
         if combustion:
             # the filter is gated: it only sees burning charges and continues after a fuel cut
             # from the last burning flow (a restart at the partial first injection would spike)
@@ -207,6 +213,8 @@ class FourInputEstimator:
                 lam_prev = lam_fc
             lam = (lam_prev * self._x_res + lam_fc) / (self._x_res + 1.0)  # (2.95-2.97)
             lam = min(max(lam, 0.0), cfg.lambda_max)
+            if resuming and math.isfinite(self._lam):
+                lam = self._lam  # burning-charge lambda held through the resume ramp
         else:
             lam = self._lam if math.isfinite(self._lam) else cfg.lambda_max
         self._combustion = combustion
@@ -215,6 +223,8 @@ class FourInputEstimator:
         reason = "" if in_map else "compressor operating point outside the map (flow clamped)"
         if not combustion:
             reason = (reason + "; " if reason else "") + "no combustion (fuel cut): lambda held"
+        elif resuming:
+            reason = (reason + "; " if reason else "") + "resuming from a fuel cut: lambda held"
         self.last = Estimate(
             t=t,
             valid=True,

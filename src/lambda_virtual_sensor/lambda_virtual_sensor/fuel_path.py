@@ -73,9 +73,7 @@ class WillansModel:
         w = max(w_e, 1.0)
         return self.ew * m_f * self.H_LV / w - self.m_loss(w)
 
-    def fuel_flow(
-        self, w_e: float, M_e: float, dw_e: float = 0.0, tau_inj: float = 0.0, J_w: float = 0.0
-    ) -> float:
+    def fuel_flow(self, w_e: float, M_e: float, dw_e: float = 0.0, tau_inj: float = 0.0, J_w: float = 0.0) -> float:
         """Inverse Willans fuel estimate, Eq. 2.90 (2.86 for ``dw_e = 0``) [kg/s].
 
         ``m_f = (omega + domega/dt tau_inj) (M_e + J_w domega/dt + M_loss) / (H_LV ew)``
