@@ -2,9 +2,20 @@
 
 Subscribes ``JOINT_STATES`` (joints ``engine``: velocity N_e [rad/s], effort T_e [N*m];
 ``turbocharger``: velocity N_tc [rad/s]), ``INTAKE_PRESSURE`` [Pa] and ``INTAKE_TEMPERATURE``
-[degC]; every ``1 / publish_rate_hz`` (node clock, sim time with ``use_sim_time``) it feeds the
-newest inputs to the selected estimator (``estimator``: ``four_input`` or ``ntc_only``) and
-publishes ``LAMBDA_VIRTUAL``, ``VIRTUAL_ETA_V``, ``VIRTUAL_AIR_FLOW``, ``VIRTUAL_FUEL_FLOW``.
+[degC] and feeds the selected estimator (``estimator``: ``four_input`` or ``ntc_only``), publishing
+``LAMBDA_VIRTUAL``, ``VIRTUAL_ETA_V``, ``VIRTUAL_AIR_FLOW``, ``VIRTUAL_FUEL_FLOW``.  ``trigger``:
+
+* ``sample`` (default, deterministic): one estimate per ``JOINT_STATES`` sample, at its header
+  stamp, computed once the ``INTAKE_PRESSURE`` (and, if it is being received, the
+  ``INTAKE_TEMPERATURE``, with ``use_T_im``) sample with the same stamp -- or a newer one -- has
+  arrived; the pressure/temperature used is the latest one stamped not after the joint sample.
+  The outputs (Float64, no header) are published in the order of the input stamps and depend only
+  on the stamped input samples, never on arrival order or timer phase: replaying a recorded run
+  into a fresh node reproduces the live trace value for value.  A sample whose pressure or
+  temperature does not come (topic missing) is computed with what has arrived once a joint sample
+  ``stale_timeout_s`` newer exists or ``max_pending`` samples wait (without T_im: cooler model).
+* ``timer``: every ``1 / publish_rate_hz`` (node clock) the newest inputs are used (the outputs
+  then depend on message arrival against the timer phase).
 
 Fail safe: an input older than ``stale_timeout_s`` (STALE), a message stamped before the
 previous one of its topic, a non-finite value or a rejected sample (ERROR) publishes nothing;
@@ -29,6 +40,7 @@ from lambda_common.runtime import run_node
 from lambda_virtual_sensor.config import RANGES, EstimatorConfig, validate_config
 
 ESTIMATORS = ("four_input", "ntc_only")
+TRIGGERS = ("sample", "timer")
 _KELVIN = 273.15
 
 
@@ -39,8 +51,12 @@ class VirtualSensorNode(Node):
     ----------------
     estimator : str
         ``four_input`` (N_e, N_tc, p_im, T_e) or ``ntc_only`` (N_e, N_tc).
+    trigger : str
+        ``sample`` (one estimate per joint-state sample, deterministic) or ``timer``.
     publish_rate_hz : float
-        Estimator and publication rate (1-1000 Hz).
+        Estimator and publication rate of the ``timer`` trigger; diagnostics rate (1-1000 Hz).
+    max_pending : int
+        Joint-state samples kept waiting for their pressure sample (``sample`` trigger, 1-10000).
     stale_timeout_s : float
         Largest accepted input age (0.005-10 s).
     parameter_file : str
@@ -55,6 +71,8 @@ class VirtualSensorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("virtual_sensor", **kwargs)
         self.declare_parameter("estimator", "four_input")
+        self.declare_parameter("trigger", "sample")
+        self.declare_parameter("max_pending", 50)
         self.declare_parameter("publish_rate_hz", 100.0)
         self.declare_parameter("stale_timeout_s", 0.2)
         self.declare_parameter("parameter_file", "")
@@ -78,6 +96,9 @@ class VirtualSensorNode(Node):
         self._inputs: dict[str, tuple[float, float, float]] = {}
         self._fault: str = ""  # input fault latched until the next good message of that topic
         self._faults: dict[str, str] = {}
+        # sample trigger: joint samples waiting (stamp, values) and pressure/temperature histories
+        self._pending: list[tuple[float, dict[str, float]]] = []
+        self._hist: dict[str, list[tuple[float, float]]] = {"p_im": [], "T_im": []}
         self.create_subscription(
             contract.msg_class(contract.JOINT_STATES),
             contract.JOINT_STATES.name,
@@ -147,6 +168,10 @@ class VirtualSensorNode(Node):
         for name, v in changes.items():
             if name == "estimator" and v not in ESTIMATORS:
                 reasons.append(f"estimator: value {v!r} not in {ESTIMATORS}")
+            elif name == "trigger" and v not in TRIGGERS:
+                reasons.append(f"trigger: value {v!r} not in {TRIGGERS}")
+            elif name == "max_pending" and not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 10000):
+                reasons.append(f"max_pending: value {v!r} outside [1, 10000]")
             elif name == "publish_rate_hz" and not (_is_num(v) and 1.0 <= v <= 1000.0):
                 reasons.append(f"publish_rate_hz: value {v!r} outside [1, 1000] Hz")
             elif name == "stale_timeout_s" and not (_is_num(v) and 0.005 <= v <= 10.0):
@@ -182,8 +207,11 @@ class VirtualSensorNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _store(self, topic: str, values: dict[str, float], stamp) -> None:
-        """Keep the values of one message, or latch a fault for its topic (until a good one)."""
+    def _store(self, topic: str, values: dict[str, float], stamp) -> float | None:
+        """Keep the values of one message, or latch a fault for its topic (until a good one).
+
+        Returns the sample's stamp [s] when it was accepted, else None.
+        """
         now = self._now()
         t = stamp.sec + stamp.nanosec * 1e-9
         if t == 0.0:
@@ -191,16 +219,18 @@ class VirtualSensorNode(Node):
         for name, value in values.items():
             if not math.isfinite(value):
                 self._faults[topic] = f"non-finite {name} = {value!r} on {topic}"
-                return
+                return None
             old = self._inputs.get(name)
             if old is not None and t < old[1]:
-                self._faults[topic] = (
-                    f"out-of-order {topic}: stamp {t:.6f} s before the previous {old[1]:.6f} s"
-                )
-                return
+                self._faults[topic] = f"out-of-order {topic}: stamp {t:.6f} s before the previous {old[1]:.6f} s"
+                return None
         self._faults.pop(topic, None)
         for name, value in values.items():
             self._inputs[name] = (float(value), t, now)
+            hist = self._hist.get(name)
+            if hist is not None:
+                hist.append((t, float(value)))
+        return t
 
     def _on_joints(self, msg) -> None:
         topic = contract.JOINT_STATES.name
@@ -217,24 +247,124 @@ class VirtualSensorNode(Node):
                     i = names.index(joint)
                     if i < len(arr):
                         found[key] = float(arr[i])
-            self._store(topic, found, msg.header.stamp)
+            t = self._store(topic, found, msg.header.stamp)
         except Exception as exc:  # malformed message: never crash
             self._faults[topic] = f"malformed {topic}: {exc}"
+            return
+        if t is not None and self._sample_mode():
+            self._pending.append((t, found))
+            self._process_pending()
 
     def _on_pressure(self, msg) -> None:
         self._store(contract.INTAKE_PRESSURE.name, {"p_im": float(msg.fluid_pressure)}, msg.header.stamp)
+        if self._sample_mode():
+            self._process_pending()
 
     def _on_temperature(self, msg) -> None:
         T_im = float(msg.temperature) + _KELVIN
         self._store(contract.INTAKE_TEMPERATURE.name, {"T_im": T_im}, msg.header.stamp)
+        if self._sample_mode():
+            self._process_pending()
+
+    # ------------------------------------------------------------------ sample trigger
+    def _sample_mode(self) -> bool:
+        return self.get_parameter("trigger").value == "sample"
+
+    def _waits_for(self) -> tuple[str, ...]:
+        """Histories a joint sample waits for: p_im, and T_im when it is used (four-input estimator)."""
+        names = [] if self.get_parameter("estimator").value == "ntc_only" else ["p_im"]
+        if names and self.get_parameter("use_T_im").value:
+            names.append("T_im")
+        return tuple(names)
+
+    def _at(self, name: str, t: float) -> tuple[float, float] | None:
+        """Latest ``(stamp, value)`` of ``name`` stamped not after ``t``."""
+        hist = self._hist[name]
+        for k in range(len(hist) - 1, -1, -1):
+            if hist[k][0] <= t:
+                return hist[k]
+        return None
+
+    def _process_pending(self) -> None:
+        """Compute every waiting joint sample whose pressure (temperature) sample is known."""
+        waits = self._waits_for()
+        limit = int(self.get_parameter("max_pending").value)
+        timeout = float(self.get_parameter("stale_timeout_s").value)
+        while self._pending:
+            t, joint = self._pending[0]
+            ready = all(self._hist[n] and self._hist[n][-1][0] >= t for n in waits)
+            # a sample whose pressure/temperature does not come (topic missing) is computed with
+            # what has arrived once a joint sample stale_timeout_s newer exists, or the queue is full
+            given_up = self._pending[-1][0] - t > timeout or len(self._pending) > limit
+            if not (ready or given_up):
+                break
+            self._pending.pop(0)
+            self._estimate_sample(t, joint)
+        # forget history no pending or future sample can need (keep the latest at or before the oldest)
+        t_keep = self._pending[0][0] if self._pending else math.inf
+        for hist in self._hist.values():
+            k = 0
+            while k + 1 < len(hist) and hist[k + 1][0] <= t_keep:
+                k += 1
+            if k:
+                del hist[:k]
+
+    def _estimate_sample(self, t: float, joint: dict[str, float]) -> None:
+        if self.estimator is None:
+            self.diagnostics.set("estimate", ERROR, "no estimator (see configuration)")
+            return
+        if self._faults:
+            self.diagnostics.set("estimate", ERROR, "; ".join(sorted(self._faults.values())))
+            return
+        need = ("N_e", "N_tc") if self.get_parameter("estimator").value == "ntc_only" else ("N_e", "N_tc", "T_e")
+        missing = [k for k in need if k not in joint]
+        if missing:
+            self.diagnostics.set("estimate", ERROR, f"joint-state sample at {t:.6f} s lacks {missing}")
+            return
+        timeout = float(self.get_parameter("stale_timeout_s").value)
+        p_im = T_im = None
+        if "p_im" in self._waits_for():
+            s = self._at("p_im", t)
+            if s is None or t - s[0] > timeout:
+                age = "none" if s is None else f"{t - s[0]:.3f} s old"
+                self.diagnostics.set("estimate", STALE, f"no intake pressure for the sample at {t:.6f} s ({age})")
+                return
+            p_im = s[1]
+            if self.get_parameter("use_T_im").value:
+                s = self._at("T_im", t)
+                if s is not None and t - s[0] <= timeout:
+                    T_im = s[1]
+        self._run_estimator(t, joint["N_e"], joint["N_tc"], p_im, joint.get("T_e"), T_im)
 
     # ------------------------------------------------------------------ estimator cycle
+    def _check_silence(self) -> None:
+        """Sample trigger: report inputs that have stopped arriving (nothing is computed here)."""
+        if self.estimator is None:
+            self.diagnostics.set("estimate", ERROR, "no estimator (see configuration)")
+            return
+        if self._faults:
+            self.diagnostics.set("estimate", ERROR, "; ".join(sorted(self._faults.values())))
+            return
+        now = self._now()
+        timeout = float(self.get_parameter("stale_timeout_s").value)
+        missing = [k for k in self._required() if k not in self._inputs]
+        if missing:
+            self.diagnostics.set("estimate", STALE, f"waiting for inputs {missing}")
+            return
+        stale = {k: now - self._inputs[k][2] for k in self._required() if now - self._inputs[k][2] > timeout}
+        if stale:
+            ages = ", ".join(f"{k} {a:.3f} s" for k, a in stale.items())
+            self.diagnostics.set("estimate", STALE, f"stale inputs (age > {timeout} s): {ages}")
+
     def _required(self) -> tuple[str, ...]:
         if self.get_parameter("estimator").value == "ntc_only":
             return ("N_e", "N_tc")
         return ("N_e", "N_tc", "p_im", "T_e")
 
     def _on_timer(self) -> None:
+        if self._sample_mode():
+            self._check_silence()
+            return
         if self.estimator is None:
             self.diagnostics.set("estimate", ERROR, "no estimator (see configuration)")
             return
@@ -256,10 +386,14 @@ class VirtualSensorNode(Node):
         T_im = v.get("T_im") if self.get_parameter("use_T_im").value else None
         if T_im is not None and now - self._inputs["T_im"][2] > timeout:
             T_im = None  # the temperature is optional: fall back to the cooler model
+        self._run_estimator(now, v["N_e"], v["N_tc"], v.get("p_im"), v.get("T_e"), T_im)
+
+    def _run_estimator(self, t: float, N_e: float, N_tc: float, p_im, T_e, T_im) -> None:
+        """Feed one sample to the estimator and publish the estimate (or report why not)."""
         last_t = getattr(self.estimator, "_t", None)
-        if last_t is not None and now < last_t:  # clock jumped back (sim restart): start over
+        if last_t is not None and t < last_t:  # clock jumped back (sim restart, bag loop): start over
             self.estimator.reset()
-        est = self.estimator.update(now, v["N_e"], v["N_tc"], v.get("p_im"), v.get("T_e"), T_im)
+        est = self.estimator.update(t, N_e, N_tc, p_im, T_e, T_im)
         if not est.valid:
             self.diagnostics.set("estimate", ERROR, f"estimate invalid: {est.reason}")
             return

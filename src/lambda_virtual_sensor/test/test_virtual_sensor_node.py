@@ -20,9 +20,7 @@ def test_node_gates_bad_inputs(ros):
     FP = contract.msg_class(contract.INTAKE_PRESSURE)
     TM = contract.msg_class(contract.INTAKE_TEMPERATURE)
     pub_js = src.create_publisher(JS, contract.JOINT_STATES.name, contract.qos_profile(contract.JOINT_STATES))
-    pub_p = src.create_publisher(
-        FP, contract.INTAKE_PRESSURE.name, contract.qos_profile(contract.INTAKE_PRESSURE)
-    )
+    pub_p = src.create_publisher(FP, contract.INTAKE_PRESSURE.name, contract.qos_profile(contract.INTAKE_PRESSURE))
     pub_t = src.create_publisher(
         TM, contract.INTAKE_TEMPERATURE.name, contract.qos_profile(contract.INTAKE_TEMPERATURE)
     )
