@@ -25,6 +25,9 @@ duration_s : float
     Length of the PRBS part [s] (0: one period).
 publish_rate_hz : float
     Command publication rate [Hz] (1 ... 1000); the level is evaluated at each tick.
+wait_for_subscribers : int
+    Hold ``offset_V`` (phase ``waiting for subscribers``) until the command publisher has this
+    many matched subscriptions (e.g. 2: plant and recorder), then start the sequence (0: at once).
 
 Changing any parameter restarts the sequence.  Diagnostics component ``prbs``: phase
 (``waiting for time``, ``settling``, ``prbs``, ``finished``), ``progress_pct``, ``t_s`` (time
@@ -55,6 +58,7 @@ PARAMETERS = {
     "settle_s": 10.0,
     "duration_s": 0.0,
     "publish_rate_hz": 100.0,
+    "wait_for_subscribers": 0,
 }
 
 
@@ -96,6 +100,8 @@ def check_parameter(name: str, value) -> str | None:
         return f"duration_s: value {value!r} outside [0, 86400] s (0: one period)"
     if name == "publish_rate_hz" and not (num(value) and 1.0 <= value <= 1000.0):
         return f"publish_rate_hz: value {value!r} outside [1, 1000] Hz"
+    if name == "wait_for_subscribers" and not (integer(value) and 0 <= value <= 100):
+        return f"wait_for_subscribers: value {value!r} must be an integer in [0, 100]"
     return None
 
 
@@ -189,10 +195,18 @@ class PrbsSourceNode(Node):
         now = self.get_clock().now().nanoseconds * 1e-9
         if now <= 0.0:  # sim time not started yet (no /clock): publish nothing
             return
+        msg = contract.msg_class(contract.EM_COMMAND)()
         if self._t0 is None:
+            n_sub = self._pub.get_subscription_count()
+            if n_sub < int(self._v["wait_for_subscribers"]):
+                msg.data = float(self._v["offset_V"])  # hold the operating point until the graph is up
+                self._pub.publish(msg)
+                if self._phase != "waiting for subscribers":
+                    self._phase = "waiting for subscribers"
+                    self._status(0.0)
+                return
             self._t0 = now
         tau = now - self._t0
-        msg = contract.msg_class(contract.EM_COMMAND)()
         msg.data = self.command_at(tau)
         self._pub.publish(msg)
         settle = float(self._v["settle_s"])
