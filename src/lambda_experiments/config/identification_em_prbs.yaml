@@ -20,6 +20,15 @@
 #     seed            int    seed of the initial register state (reproducible signal)
 #   duration_s        float  length of the PRBS part [s] (whole periods recommended)
 #   record_topics     list   topics to record (names from lambda_common.contract)
+#   optional, read by the experiment runner (`run identification_em_prbs.yaml`, see
+#   lambda_experiments.experiment): title, thesis, description, target, can, load_profile (a brake
+#   profile instead of the generated one-segment step; at least settle_s + duration_s long),
+#   plant {seed, noise, uncertainty, parameters}, time {accelerated, rate}, graph, and
+#   identify {input, output, poles, zeros, args} (default: the command above). The runner starts
+#   recorder, water-brake bridge, plant simulator and prbs_source (no controller), then runs
+#   identify on the PRBS part of the bag: report folder = bag/ + identify/model.yaml + report.md.
+#   Simulated time faster than ~2.5x makes the command reach the plant up to a tick later than
+#   recorded (timing jitter), which biases the zero of the fit (see test_identification_end_to_end).
 #
 # Choices here: 8-bit register and 0.2 s clock give a 51 s period and a band of
 # 0.02 ... 2.2 Hz (0.12 ... 14 rad/s) around the EM poles of Eq. 3.48 (0.58 and 2.3 rad/s);
@@ -37,6 +46,8 @@ prbs:
   offset_V: 0.04
   seed: 1
 duration_s: 204.0
+plant: {seed: 1, noise: true}
+time: {accelerated: true, rate: 2.0}
 record_topics:
   - /testbed/em/command
   - /testbed/joint_states

@@ -32,6 +32,18 @@ An experiment file is YAML with this schema (``version: 1``; unknown keys are er
 
 A bench run (``target: testbed``) starts no plant simulator: the CAN gateway provides the
 test-bed topics (``can: {interface: socketcan, channel: can0}``).
+
+Identification experiments (Sec. 3.7.1) keep their own file schema, recognised by a top-level
+``prbs`` mapping and no ``schema`` field (``config/identification_em_prbs.yaml`` documents it):
+``name``, ``speed_rpm``, ``brake_setpoint_Nm``, ``controller_active`` (must be false), ``settle_s``,
+``prbs: {register_length, clock_period_s, amplitude_V, offset_V, seed}``, ``duration_s`` and
+``record_topics``; optional ``title``, ``thesis``, ``description``, ``target``, ``can``,
+``load_profile`` (a brake profile instead of the generated one-segment step at
+``brake_setpoint_Nm``; it must last ``settle_s + duration_s``), ``plant``, ``time``, ``graph`` (as
+above) and ``identify: {input, output, poles, zeros, args}`` (what the runner passes to
+``identify`` afterwards; default EM command -> ``effort[electric_motor]``, 3 poles, 1 zero).
+:func:`load_experiment` returns such a file as an :class:`Experiment` with ``identification`` set
+(an :class:`Identification`), ``controller_type`` ``none`` and ``load_profile`` None unless given.
 """
 
 from __future__ import annotations
@@ -42,7 +54,9 @@ from pathlib import Path
 
 import yaml
 
-__all__ = ["ExperimentError", "Experiment", "load_experiment", "resolve_config", "SCHEMA"]
+from lambda_common import contract as _c
+
+__all__ = ["ExperimentError", "Experiment", "Identification", "load_experiment", "resolve_config", "SCHEMA"]
 
 SCHEMA = "lambda-testbed/experiment"
 
@@ -75,6 +89,69 @@ class ExperimentError(ValueError):
     """An experiment file is invalid; the message names the file and the field."""
 
 
+_IDENT_TOP = {
+    "name",
+    "title",
+    "thesis",
+    "description",
+    "speed_rpm",
+    "brake_setpoint_Nm",
+    "controller_active",
+    "settle_s",
+    "prbs",
+    "duration_s",
+    "record_topics",
+    "load_profile",
+    "plant",
+    "time",
+    "graph",
+    "identify",
+    "target",
+    "can",
+}
+_PRBS = {"register_length", "clock_period_s", "amplitude_V", "offset_V", "seed"}
+_IDENTIFY = {"input", "output", "poles", "zeros", "args"}
+
+
+@dataclass
+class Identification:
+    """The identification part of an experiment: PRBS on the EM command, brake set-point, analysis.
+
+    Attributes
+    ----------
+    brake_setpoint_Nm : float
+        Water-brake set-point held during the run [N*m].
+    settle_s : float
+        Time at ``offset_V`` before the PRBS [s].
+    prbs : dict
+        ``register_length``, ``clock_period_s``, ``amplitude_V``, ``offset_V``, ``seed``
+        (the parameters of :func:`lambda_model.identification.prbs.prbs` and of ``prbs_source``).
+    duration_s : float
+        Length of the PRBS part [s].
+    input, output : str
+        ``identify`` signals, ``TOPIC[:FIELD]``.
+    poles, zeros : int
+        Model structure passed to ``identify``.
+    args : list of str
+        Further ``identify`` arguments (e.g. ``["--delay", "estimate"]``).
+    """
+
+    brake_setpoint_Nm: float
+    settle_s: float
+    prbs: dict
+    duration_s: float
+    input: str = _c.EM_COMMAND.name
+    output: str = f"{_c.JOINT_STATES.name}:effort[electric_motor]"
+    poles: int = 3
+    zeros: int = 1
+    args: list = field(default_factory=list)
+
+    @property
+    def total_s(self) -> float:
+        """Settling plus PRBS time [s]."""
+        return self.settle_s + self.duration_s
+
+
 @dataclass
 class Experiment:
     """A validated experiment (see the module docstring for the fields)."""
@@ -102,6 +179,7 @@ class Experiment:
     target: str = "simulation"
     can: dict = field(default_factory=dict)
     thesis: str = ""
+    identification: Identification | None = None
 
     def baseline_twin(self) -> Experiment:
         """Return the ICE-only twin of this experiment (same profile and plant, controller none)."""
@@ -187,7 +265,10 @@ def load_experiment(path: Path | str) -> Experiment:
     """
     p = Path(path)
     if not p.is_file():
-        p = resolve_config("lambda_experiments", f"experiments/{Path(path).name}")
+        try:
+            p = resolve_config("lambda_experiments", f"experiments/{Path(path).name}")
+        except FileNotFoundError:  # identification files live in config/ itself
+            p = resolve_config("lambda_experiments", Path(path).name)
     try:
         doc = yaml.safe_load(p.read_text())
     except yaml.YAMLError as exc:
@@ -195,6 +276,8 @@ def load_experiment(path: Path | str) -> Experiment:
     w = str(p)
     if not isinstance(doc, dict):
         raise ExperimentError(f"{w}: the file must be a mapping")
+    if "schema" not in doc and "prbs" in doc:
+        return _load_identification(doc, p)
     _unknown(doc, _TOP, w)
     if doc.get("schema") != SCHEMA:
         raise ExperimentError(f"{w}: field 'schema' must be {SCHEMA!r}, got {doc.get('schema')!r}")
@@ -227,31 +310,9 @@ def load_experiment(path: Path | str) -> Experiment:
     _unknown(vs, {"estimator"}, f"{w}: virtual_sensor")
     estimator = _need(vs, "estimator", str, f"{w}: virtual_sensor", "four_input")
 
-    plant = _need(doc, "plant", dict, w, {})
-    wp = f"{w}: plant"
-    _unknown(plant, _PLANT, wp)
-    unc = _need(plant, "uncertainty", dict, wp, {})
-    _unknown(unc, _UNCERTAINTY, f"{wp}.uncertainty")
-    for k, v in unc.items():
-        if not isinstance(v, int | float) or isinstance(v, bool) or not -0.5 <= v <= 0.5:
-            raise ExperimentError(f"{wp}.uncertainty: field '{k}' = {v!r} must be a number in [-0.5, 0.5]")
-
-    tm = _need(doc, "time", dict, w, {})
-    _unknown(tm, {"accelerated", "rate"}, f"{w}: time")
-    rate = _need(tm, "rate", float, f"{w}: time", 1.0)
-    if not 0.05 <= rate <= 100.0:
-        raise ExperimentError(f"{w}: time: field 'rate' = {rate} outside [0.05, 100]")
-    graph = _need(doc, "graph", str, w, "processes")
-    if graph not in ("processes", "composed"):
-        raise ExperimentError(f"{w}: field 'graph' must be processes or composed, got {graph!r}")
     rec = _need(doc, "record", dict, w, {})
     _unknown(rec, {"topics"}, f"{w}: record")
-    topics = rec.get("topics", "contract")
-    if not (
-        topics in ("contract", "all")
-        or (isinstance(topics, list) and all(isinstance(t, str) for t in topics))
-    ):
-        raise ExperimentError(f"{w}: record: field 'topics' must be contract, all or a list of names")
+    topics = _topics(rec.get("topics", "contract"), w)
     window = _need(doc, "window_s", float, w, 10.0)
     if not 0.5 <= window <= 120.0:
         raise ExperimentError(f"{w}: field 'window_s' = {window} outside [0.5, 120] s")
@@ -266,17 +327,145 @@ def load_experiment(path: Path | str) -> Experiment:
         feedback=feedback,
         controller_parameters=dict(_need(ctl, "parameters", dict, wc, {})),
         estimator=estimator,
-        seed=_need(plant, "seed", int, wp, 0),
-        noise=_need(plant, "noise", bool, wp, True),
-        uncertainty={k: float(v) for k, v in unc.items()},
-        plant_parameters=dict(_need(plant, "parameters", dict, wp, {})),
-        accelerated=_need(tm, "accelerated", bool, f"{w}: time", True),
-        rate=rate,
-        graph=graph,
+        **_plant_time_graph(doc, w),
         record_topics=topics,
         baseline=_need(doc, "baseline", bool, w, False),
         window_s=window,
         target=target,
         can=dict(_need(doc, "can", dict, w, {})),
         thesis=_need(doc, "thesis", str, w, ""),
+    )
+
+
+def _topics(topics, w: str):
+    if not (topics in ("contract", "all") or (isinstance(topics, list) and all(isinstance(t, str) for t in topics))):
+        raise ExperimentError(f"{w}: record: field 'topics' must be contract, all or a list of names")
+    return topics
+
+
+def _plant_time_graph(doc: dict, w: str) -> dict:
+    """Validate the ``plant``, ``time`` and ``graph`` fields (shared by both file schemas)."""
+    plant = _need(doc, "plant", dict, w, {})
+    wp = f"{w}: plant"
+    _unknown(plant, _PLANT, wp)
+    unc = _need(plant, "uncertainty", dict, wp, {})
+    _unknown(unc, _UNCERTAINTY, f"{wp}.uncertainty")
+    for k, v in unc.items():
+        if not isinstance(v, int | float) or isinstance(v, bool) or not -0.5 <= v <= 0.5:
+            raise ExperimentError(f"{wp}.uncertainty: field '{k}' = {v!r} must be a number in [-0.5, 0.5]")
+    tm = _need(doc, "time", dict, w, {})
+    _unknown(tm, {"accelerated", "rate"}, f"{w}: time")
+    rate = _need(tm, "rate", float, f"{w}: time", 1.0)
+    if not 0.05 <= rate <= 100.0:
+        raise ExperimentError(f"{w}: time: field 'rate' = {rate} outside [0.05, 100]")
+    graph = _need(doc, "graph", str, w, "processes")
+    if graph not in ("processes", "composed"):
+        raise ExperimentError(f"{w}: field 'graph' must be processes or composed, got {graph!r}")
+    return {
+        "seed": _need(plant, "seed", int, wp, 0),
+        "noise": _need(plant, "noise", bool, wp, True),
+        "uncertainty": {k: float(v) for k, v in unc.items()},
+        "plant_parameters": dict(_need(plant, "parameters", dict, wp, {})),
+        "accelerated": _need(tm, "accelerated", bool, f"{w}: time", True),
+        "rate": rate,
+        "graph": graph,
+    }
+
+
+def _load_identification(doc: dict, p: Path) -> Experiment:
+    """Validate an identification file (schema of ``config/identification_em_prbs.yaml``)."""
+    from lambda_model.identification.prbs import prbs
+
+    w = str(p)
+    _unknown(doc, _IDENT_TOP, w)
+    name = _need(doc, "name", str, w)
+    target = _need(doc, "target", str, w, "simulation")
+    if target not in ("simulation", "testbed"):
+        raise ExperimentError(f"{w}: field 'target' must be simulation or testbed, got {target!r}")
+    speed = _need(doc, "speed_rpm", float, w)
+    if not 600.0 <= speed <= 2300.0:
+        raise ExperimentError(f"{w}: field 'speed_rpm' = {speed} outside [600, 2300] rpm (CAT 3176B)")
+    if _need(doc, "controller_active", bool, w, False):
+        raise ExperimentError(
+            f"{w}: field 'controller_active' must be false: the EM command is the open-loop PRBS "
+            "(the runner starts no controller)"
+        )
+    brake = _need(doc, "brake_setpoint_Nm", float, w)
+    if not 0.0 <= brake <= 2500.0:
+        raise ExperimentError(f"{w}: field 'brake_setpoint_Nm' = {brake} outside [0, 2500] N*m")
+    settle = _need(doc, "settle_s", float, w, 10.0)
+    if not 0.0 <= settle <= 3600.0:
+        raise ExperimentError(f"{w}: field 'settle_s' = {settle} outside [0, 3600] s")
+    pr = _need(doc, "prbs", dict, w)
+    wr = f"{w}: prbs"
+    _unknown(pr, _PRBS, wr)
+    prm = {
+        "register_length": _need(pr, "register_length", int, wr),
+        "clock_period_s": _need(pr, "clock_period_s", float, wr),
+        "amplitude_V": _need(pr, "amplitude_V", float, wr),
+        "offset_V": _need(pr, "offset_V", float, wr),
+        "seed": _need(pr, "seed", int, wr, 1),
+    }
+    from lambda_experiments.prbs_source_node import check_parameter
+
+    for k, v in prm.items():
+        reason = check_parameter(k, v)
+        if reason:
+            raise ExperimentError(f"{wr}: {reason}")
+    duration = _need(doc, "duration_s", float, w)
+    if not 0.0 < duration <= 86400.0:
+        raise ExperimentError(f"{w}: field 'duration_s' = {duration} outside (0, 86400] s")
+    sig = prbs(prm["register_length"], prm["clock_period_s"], prm["amplitude_V"], prm["offset_V"], prm["seed"])
+    rec = _need(doc, "record_topics", list, w)
+    topics = _topics(rec, w)
+    idf = _need(doc, "identify", dict, w, {})
+    wi = f"{w}: identify"
+    _unknown(idf, _IDENTIFY, wi)
+    args = _need(idf, "args", list, wi, [])
+    if not all(isinstance(a, str | int | float) and not isinstance(a, bool) for a in args):
+        raise ExperimentError(f"{wi}: field 'args' must be a list of strings")
+    ident = Identification(
+        brake_setpoint_Nm=brake,
+        settle_s=settle,
+        prbs=prm,
+        duration_s=duration,
+        input=_need(idf, "input", str, wi, Identification.input),
+        output=_need(idf, "output", str, wi, Identification.output),
+        poles=_need(idf, "poles", int, wi, Identification.poles),
+        zeros=_need(idf, "zeros", int, wi, Identification.zeros),
+        args=[str(a) for a in args],
+    )
+    if not (1 <= ident.poles <= 10 and 0 <= ident.zeros < ident.poles):
+        raise ExperimentError(f"{wi}: need 1 <= poles <= 10 and 0 <= zeros < poles")
+    profile = None
+    if "load_profile" in doc:
+        from waterbrake_bridge.loader import load_profile
+
+        profile = resolve_config("waterbrake_bridge", _need(doc, "load_profile", str, w), p.parent)
+        if load_profile(profile).duration < ident.total_s:
+            raise ExperimentError(
+                f"{w}: field 'load_profile': {profile.name} is shorter than settle_s + duration_s = {ident.total_s:g} s"
+            )
+    for t in (ident.input, ident.output):
+        if t.split(":")[0].strip() not in topics and topics not in ("contract", "all"):
+            raise ExperimentError(f"{w}: field 'record_topics' must include {t.split(':')[0]!r} (identify {t})")
+    return Experiment(
+        path=p.resolve(),
+        name=name,
+        title=_need(doc, "title", str, w, f"Identification {name} (PRBS period {sig.period_s:g} s)"),
+        load_profile=profile,
+        speed_rpm=speed,
+        controller_type="none",
+        controller_params_file=None,
+        feedback="virtual",
+        controller_parameters={},
+        estimator="four_input",
+        **_plant_time_graph(doc, w),
+        record_topics=topics,
+        baseline=False,
+        window_s=10.0,
+        target=target,
+        can=dict(_need(doc, "can", dict, w, {})),
+        thesis=_need(doc, "thesis", str, w, "Sec. 3.7"),
+        identification=ident,
     )

@@ -19,7 +19,9 @@ With ``--load-steps`` the record is split at the steps of the input (e.g. the br
 set-point) and one model per load increase is identified (Sec. 3.9); the nominal and a
 multiplicative weight of ``--weight-order`` covering the family are written to
 ``OUT/acceleration_model.yaml`` with Figs. 3.10-3.12.  ``--differentiate-output`` turns a
-recorded speed (``velocity[engine]``) into the acceleration dN_e/dt.
+recorded speed (``velocity[engine]``) into the acceleration dN_e/dt.  ``--start-s``/``--end-s``
+limit the record to a window (seconds after its first sample), e.g. the PRBS part of an
+identification run without the 0 V tail after the sequence.
 
 Exit status: 0 on success, 1 if the data do not give a model (reason printed), 2 on
 usage errors.
@@ -79,18 +81,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="identify", description=__doc__.split("\n\n")[0])
     p.add_argument("bag", type=Path, help="rosbag2 directory")
     p.add_argument("--input", required=True, help="input signal TOPIC[:FIELD], e.g. /testbed/em/command")
-    p.add_argument(
-        "--output", required=True, help="output signal, e.g. /testbed/joint_states:effort[electric_motor]"
-    )
+    p.add_argument("--output", required=True, help="output signal, e.g. /testbed/joint_states:effort[electric_motor]")
     p.add_argument("--poles", type=int, required=True, help="number of poles")
     p.add_argument("--zeros", type=int, required=True, help="number of zeros")
-    p.add_argument(
-        "--out", type=Path, default=None, help="output directory (default BAG-identify next to the bag)"
-    )
-    p.add_argument(
-        "--dt", type=float, default=None, help="sample period [s] (default: median output interval)"
-    )
+    p.add_argument("--out", type=Path, default=None, help="output directory (default BAG-identify next to the bag)")
+    p.add_argument("--dt", type=float, default=None, help="sample period [s] (default: median output interval)")
     p.add_argument("--time", choices=("log", "header"), default="log", help="sample time stamps")
+    p.add_argument("--start-s", type=float, default=None, help="start of the window used [s after the first sample]")
+    p.add_argument("--end-s", type=float, default=None, help="end of the window used [s after the first sample]")
     p.add_argument("--delay", default="0", help="input delay [s] or 'estimate'")
     p.add_argument("--max-delay", type=float, default=None, help="delay search limit [s]")
     p.add_argument(
@@ -99,21 +97,15 @@ def build_parser() -> argparse.ArgumentParser:
         default="mean",
         help="means (3.31-3.32), equilibrium at the start (3.29-3.30), offset term (3.33), or none",
     )
-    p.add_argument(
-        "--equilibrium-s", type=float, default=1.0, help="start interval giving the equilibrium [s]"
-    )
+    p.add_argument("--equilibrium-s", type=float, default=1.0, help="start interval giving the equilibrium [s]")
     p.add_argument("--detrend", action="store_true", help="remove linear trends")
     p.add_argument("--lowpass-hz", type=float, default=None, help="zero-phase low-pass of both signals [Hz]")
     p.add_argument("--intersample", choices=("zoh", "foh"), default="zoh", help="input between samples")
     p.add_argument("--split", type=float, default=0.5, help="fraction of the record used for the fit")
-    p.add_argument(
-        "--differentiate-output", action="store_true", help="use d(output)/dt (speed -> acceleration)"
-    )
+    p.add_argument("--differentiate-output", action="store_true", help="use d(output)/dt (speed -> acceleration)")
     p.add_argument("--load-steps", action="store_true", help="acceleration model: one fit per load increase")
     p.add_argument("--min-step", type=float, default=10.0, help="smallest input jump counted as a step")
-    p.add_argument(
-        "--zeros-at-origin", type=int, default=None, help="zeros fixed at s=0 (default 1 with --load-steps)"
-    )
+    p.add_argument("--zeros-at-origin", type=int, default=None, help="zeros fixed at s=0 (default 1 with --load-steps)")
     p.add_argument("--weight-order", type=int, default=5, help="order of the uncertainty weight")
     return p
 
@@ -129,7 +121,11 @@ def _signals(args):
     dt = args.dt if args.dt else float(np.median(np.diff(ty)))
     if not dt > 0:
         raise IdentificationError("cannot infer a sample period; pass --dt")
-    t, d = pp.resample({"u": (tu, s_u.y), "y": (ty, s_y.y)}, dt, hold={"u"})
+    lo = max(tu[0], ty[0]) if args.start_s is None else max(args.start_s, tu[0], ty[0])
+    hi = min(tu[-1], ty[-1]) if args.end_s is None else min(args.end_s, tu[-1], ty[-1])
+    if hi - lo < 2 * dt:
+        raise IdentificationError(f"the window [{lo:g}, {hi:g}] s holds fewer than two samples")
+    t, d = pp.resample({"u": (tu, s_u.y), "y": (ty, s_y.y)}, dt, hold={"u"}, t_start=lo, t_end=hi)
     return t - t[0], d["u"], d["y"], dt
 
 
@@ -159,9 +155,7 @@ def _preprocess(args, u, y, dt):
 
 def _poly(c) -> str:
     n = len(c) - 1
-    terms = [
-        f"{v:.6g}" + (f" s^{n - i}" if n - i > 1 else " s" if n - i == 1 else "") for i, v in enumerate(c)
-    ]
+    terms = [f"{v:.6g}" + (f" s^{n - i}" if n - i > 1 else " s" if n - i == 1 else "") for i, v in enumerate(c)]
     return " + ".join(terms).replace("+ -", "- ")
 
 
@@ -251,9 +245,7 @@ def _tf_run(args, t, u_raw, y_raw, u, y, dt, prep, out: Path, hashes: dict) -> d
 def _steps_run(args, t, u, y, dt, prep, out: Path, hashes: dict) -> dict:
     steps = [s for s in segment_load_steps(t, u, y, min_step_Nm=args.min_step) if s.step_Nm > 0]
     if len(steps) < 2:
-        raise IdentificationError(
-            f"found {len(steps)} load increases of at least {args.min_step}; need two or more"
-        )
+        raise IdentificationError(f"found {len(steps)} load increases of at least {args.min_step}; need two or more")
     delay = args.delay if args.delay == "estimate" else float(args.delay)
     model = identify_acceleration_model(
         steps,

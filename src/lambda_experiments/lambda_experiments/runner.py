@@ -14,8 +14,23 @@ for it, its ICE-only baseline twin:
 4. writes the report folder: ``bag/`` (and ``baseline_bag/``), ``summary.json``, ``summary.md``
    and the PNG figures of :mod:`lambda_experiments.experiment_report`.
 
-Exit status: 0 on success, 1 if a node failed or the profile did not finish, 2 for a bad
-experiment file (the message names the field).
+Identification files (``config/identification_em_prbs.yaml``, see
+:mod:`lambda_experiments.experiment`) run another graph: recorder, water-brake bridge (holding
+``brake_setpoint_Nm`` with a one-segment step profile written into the report folder as
+``brake_profile.yaml``, or the file's ``load_profile``), the plant simulator (started at the
+equilibrium of the set-point, the speed and the PRBS offset) and, 2 s later so that the recorder
+logs with the simulated time, ``prbs_source`` (the EM command: offset for ``settle_s``, then the
+PRBS, then 0 V) -- no virtual sensor and NO controller, so nothing else
+publishes the EM command.  The run ends when ``prbs_source`` reports the end of the sequence in
+its diagnostics.  Afterwards the runner calls ``identify`` on the bag, limited to the recorded
+settling interval and the PRBS (:func:`prbs_window`, found from the first PRBS level in the bag;
+the 0 V tail is left out); the settling interval gives the equilibrium values of Eqs. 3.29-3.30
+(``--offset equilibrium``) and writes ``identify/model.yaml`` and
+``identify/report.md`` next to ``bag/``, and ``summary.json``/``summary.md`` with the identified
+poles, zeros and DC gain beside those of the plant's ``em`` section (Eq. 3.48 by default).
+
+Exit status: 0 on success, 1 if a node failed, the profile (PRBS) did not finish or the data gave
+no model, 2 for a bad experiment file (the message names the field).
 """
 
 from __future__ import annotations
@@ -34,7 +49,7 @@ from pathlib import Path
 from lambda_common import contract as c
 from lambda_experiments.experiment import Experiment, ExperimentError, load_experiment
 
-__all__ = ["NodeSpec", "graph_nodes", "run_experiment", "main"]
+__all__ = ["NodeSpec", "graph_nodes", "identification_profile", "prbs_window", "run_experiment", "main"]
 
 
 @dataclass
@@ -49,12 +64,16 @@ class NodeSpec:
         ``-p name:=value`` parameters (YAML-encoded on the command line).
     params_file : Path, optional
         A ``--params-file``.
+    start_delay_s : float, optional
+        Wall time to wait before starting this node (``graph: processes``), e.g. until the nodes
+        started before it have discovered each other and the simulated time.
     """
 
     package: str
     executable: str
     parameters: dict = field(default_factory=dict)
     params_file: Path | None = None
+    start_delay_s: float = 0.0
 
     def ros_args(self) -> list[str]:
         """Return the ``--ros-args`` part of the command line."""
@@ -92,7 +111,7 @@ def _first_torque(profile_path: Path) -> float:
 
 
 def graph_nodes(exp: Experiment, bag_dir: Path) -> list[NodeSpec]:
-    """Return the nodes of an experiment in start order (the plant simulator last).
+    """Return the nodes of an experiment in start order (the plant simulator last; the PRBS source after it).
 
     Parameters
     ----------
@@ -105,6 +124,8 @@ def graph_nodes(exp: Experiment, bag_dir: Path) -> list[NodeSpec]:
     list of NodeSpec
     """
     sim = {"use_sim_time": True} if exp.accelerated else {}
+    if exp.identification is not None:
+        return _identification_nodes(exp, bag_dir, sim)
     nodes = [
         NodeSpec(
             "lambda_experiments",
@@ -125,19 +146,95 @@ def graph_nodes(exp: Experiment, bag_dir: Path) -> list[NodeSpec]:
         )
     )
     if exp.target == "simulation":
-        plant = {
-            "accelerated": exp.accelerated,
-            "rate_factor": exp.rate,
-            "seed": exp.seed,
-            "noise": exp.noise,
-            "initial_speed_rpm": exp.speed_rpm,
-            "initial_torque_nm": _first_torque(exp.load_profile),
-            **{k: v for k, v in exp.uncertainty.items()},
-            **exp.plant_parameters,
-        }
-        nodes.append(NodeSpec("lambda_plant_sim", "plant_sim", plant))
+        nodes.append(_plant_spec(exp, _first_torque(exp.load_profile)))
     else:
         nodes.append(NodeSpec("can_gateway", "can_gateway", dict(exp.can)))
+    return nodes
+
+
+def _plant_spec(exp: Experiment, initial_torque: float, initial_cmd: float = 0.0) -> NodeSpec:
+    plant = {
+        "accelerated": exp.accelerated,
+        "rate_factor": exp.rate,
+        "seed": exp.seed,
+        "noise": exp.noise,
+        "initial_speed_rpm": exp.speed_rpm,
+        "initial_torque_nm": initial_torque,
+        **({"initial_cmd_v": initial_cmd} if initial_cmd else {}),
+        **{k: v for k, v in exp.uncertainty.items()},
+        **exp.plant_parameters,
+    }
+    return NodeSpec("lambda_plant_sim", "plant_sim", plant)
+
+
+def identification_profile(exp: Experiment, path: Path) -> Path:
+    """Write the water-brake profile of an identification run: one step at the set-point.
+
+    Parameters
+    ----------
+    exp : Experiment
+        An identification experiment (``exp.identification`` set).
+    path : Path
+        File to write.
+
+    Returns
+    -------
+    Path
+        ``path``; the profile lasts ``settle_s + duration_s`` plus 30 s, so the brake still holds
+        when the PRBS ends (the run stops then).
+    """
+    import yaml
+
+    idf = exp.identification
+    doc = {
+        "name": f"{exp.name}_brake",
+        "description": f"identification run {exp.name}: brake holds {idf.brake_setpoint_Nm:g} N*m",
+        "speed_rpm": exp.speed_rpm,
+        "segments": [
+            {
+                "type": "step",
+                "torque": idf.brake_setpoint_Nm,
+                "dwell": idf.total_s + 30.0,
+                "phase": f"hold {idf.brake_setpoint_Nm:g} N*m",
+            }
+        ],
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+def _identification_nodes(exp: Experiment, bag_dir: Path, sim: dict) -> list[NodeSpec]:
+    """Return recorder, bridge, plant (or CAN gateway), PRBS source: no virtual sensor, no controller."""
+    idf = exp.identification
+    if exp.load_profile is None:
+        raise ValueError(f"{exp.name}: no brake profile (run_experiment writes one)")
+    nodes = [
+        NodeSpec(
+            "lambda_experiments",
+            "recorder",
+            {**sim, "output_dir": str(bag_dir), "topics": _record_topics(exp)},
+        ),
+        NodeSpec(
+            "waterbrake_bridge",
+            "waterbrake_bridge",
+            {**sim, "profile_file": str(exp.load_profile), "autostart": True},
+        ),
+    ]
+    if exp.target == "simulation":  # the plant starts at the equilibrium with the command at the offset
+        nodes.append(_plant_spec(exp, _first_torque(exp.load_profile), float(idf.prbs["offset_V"])))
+    else:
+        nodes.append(NodeSpec("can_gateway", "can_gateway", dict(exp.can)))
+    # the PRBS source last, once the recorder has the simulated time (it logs with it)
+    nodes.append(
+        NodeSpec(
+            "lambda_experiments",
+            "prbs_source",
+            # start the sequence once the plant (or gateway) and the recorder receive the command
+            {**sim, **idf.prbs, "settle_s": idf.settle_s, "duration_s": idf.duration_s, "wait_for_subscribers": 2},
+            start_delay_s=2.0,
+        )
+    )
     return nodes
 
 
@@ -165,10 +262,7 @@ class _Progress:
             self._last_print = now
             pct = float(st.get("progress_pct", 0.0))
             bar = "#" * int(pct / 5) + "." * (20 - int(pct / 5))
-            line = (
-                f"[{self.label}] [{bar}] {pct:5.1f} %  t = {float(st.get('t', 0.0)):6.1f} s  "
-                f"{st.get('phase', '')}"
-            )
+            line = f"[{self.label}] [{bar}] {pct:5.1f} %  t = {float(st.get('t', 0.0)):6.1f} s  {st.get('phase', '')}"
             print(
                 ("\r" + line.ljust(100)) if self._tty else line,
                 end="" if self._tty else "\n",
@@ -181,8 +275,26 @@ class _Progress:
             print(file=self.stream)
 
 
-def _watch_status(progress: _Progress, domain_id: int):
-    """Create a context + node that subscribes the profile status; returns (context, node, thread)."""
+def _prbs_status(progress: _Progress, msg) -> None:
+    """Feed the ``prbs_source`` diagnostics into the progress display (identification runs)."""
+    for st in msg.status:
+        if not st.name.startswith("prbs_source"):
+            continue
+        v = {kv.key: kv.value for kv in st.values}
+        try:
+            status = {
+                "progress_pct": float(v.get("progress_pct", 0.0)),
+                "t": float(v.get("t_s", 0.0)),
+                "phase": f"PRBS: {v.get('phase', '')}",
+                "finished": v.get("finished") == "true",
+            }
+        except ValueError:
+            continue
+        progress.on_status(json.dumps(status))
+
+
+def _watch_status(progress: _Progress, domain_id: int, prbs: bool = False):
+    """Subscribe the profile status (or, with ``prbs``, the PRBS source's diagnostics); return a closer."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
@@ -190,8 +302,12 @@ def _watch_status(progress: _Progress, domain_id: int):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("experiment_runner", context=ctx)
-    t = c.WATERBRAKE_PROFILE_STATUS
-    node.create_subscription(c.msg_class(t), t.name, lambda m: progress.on_status(m.data), c.qos_profile(t))
+    if prbs:
+        t = c.DIAGNOSTICS
+        node.create_subscription(c.msg_class(t), t.name, lambda m: _prbs_status(progress, m), c.qos_profile(t))
+    else:
+        t = c.WATERBRAKE_PROFILE_STATUS
+        node.create_subscription(c.msg_class(t), t.name, lambda m: progress.on_status(m.data), c.qos_profile(t))
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     stop = threading.Event()
@@ -226,10 +342,9 @@ def _run_processes(nodes: list[NodeSpec], progress: _Progress, timeout_s: float,
     log_dir.mkdir(parents=True, exist_ok=True)
     try:
         for spec in nodes:
+            time.sleep(spec.start_delay_s)
             log = open(log_dir / f"{spec.executable}.log", "w")
-            proc = subprocess.Popen(
-                [str(_executable(spec)), *spec.ros_args()], stdout=log, stderr=subprocess.STDOUT
-            )
+            proc = subprocess.Popen([str(_executable(spec)), *spec.ros_args()], stdout=log, stderr=subprocess.STDOUT)
             procs.append((spec, proc, log))
             time.sleep(1.0 if spec.executable == "recorder" else 0.3)
         deadline = time.monotonic() + timeout_s
@@ -337,11 +452,12 @@ def run_once(exp: Experiment, out_dir: Path, bag_name: str = "bag", domain_id: i
 
     dom = int(os.environ.get("ROS_DOMAIN_ID", "0")) if domain_id is None else domain_id
     bag_dir = out_dir / bag_name
-    duration = load_profile(exp.load_profile).duration
+    idf = exp.identification
+    duration = idf.total_s if idf is not None else load_profile(exp.load_profile).duration
     rate = exp.rate if exp.accelerated else 1.0
     timeout = 60.0 + 3.0 * duration / rate
     progress = _Progress(exp.name)
-    close = _watch_status(progress, dom)
+    close = _watch_status(progress, dom, prbs=idf is not None)
     try:
         nodes = graph_nodes(exp, bag_dir)
         if exp.graph == "processes":
@@ -356,9 +472,7 @@ def run_once(exp: Experiment, out_dir: Path, bag_name: str = "bag", domain_id: i
     return bag_dir
 
 
-def run_experiment(
-    path: Path | str, reports_dir: Path | str = "reports", baseline: bool | None = None
-) -> Path:
+def run_experiment(path: Path | str, reports_dir: Path | str = "reports", baseline: bool | None = None) -> Path:
     """Run an experiment file (and its ICE-only baseline) and write its report folder.
 
     Parameters
@@ -382,6 +496,8 @@ def run_experiment(
     out = Path(reports_dir) / f"{exp.name}-{stamp}"
     out.mkdir(parents=True, exist_ok=False)
     t0 = time.monotonic()
+    if exp.identification is not None:
+        return _run_identification(exp, out, t0)
     bag = run_once(exp, out, "bag")
     base_bag = None
     if exp.baseline if baseline is None else baseline:
@@ -400,15 +516,169 @@ def run_experiment(
     return out
 
 
+def _poly_str(c) -> str:
+    n = len(c) - 1
+    return " + ".join(
+        f"{v:.6g}" + (f" s^{n - i}" if n - i > 1 else " s" if n - i == 1 else "") for i, v in enumerate(c)
+    )
+
+
+def prbs_window(bag: Path, idf) -> tuple[float, float, float]:
+    """Locate the PRBS part of a recorded identification run.
+
+    Parameters
+    ----------
+    bag : Path
+        The run's bag.
+    idf : Identification
+        The experiment's identification section.
+
+    Returns
+    -------
+    start_s, end_s, settle_s : float
+        Window for ``identify --start-s/--end-s`` (seconds after the first sample of the input
+        or output, ``identify``'s time origin): from the start of the recorded settling interval
+        (at most ``idf.settle_s`` before the first PRBS level) to the end of the sequence; and
+        the recorded settling time before the first PRBS level [s].
+
+    Raises
+    ------
+    RuntimeError
+        If the bag holds no PRBS on the input.
+    """
+    import numpy as np
+
+    from lambda_experiments.series import read_series
+
+    s = read_series(bag, [idf.input, idf.output])
+    su, sy = s[idf.input.strip()], s[idf.output.strip()]
+    if len(su.t_ns) < 2 or len(sy.t_ns) < 2:
+        raise RuntimeError(f"{bag}: fewer than two samples of {idf.input} or {idf.output}")
+    t0 = min(su.t_ns[0], sy.t_ns[0])
+    tu, ty = (su.t_ns - t0) * 1e-9, (sy.t_ns - t0) * 1e-9
+    off, amp = float(idf.prbs["offset_V"]), float(idf.prbs["amplitude_V"])
+    k = np.nonzero(np.abs(np.asarray(su.y, float) - off) > 0.5 * amp)[0]
+    if not len(k):
+        raise RuntimeError(f"{bag}: the input {idf.input} never leaves the offset {off} V (no PRBS recorded)")
+    # a recorder on simulated time logs 0 until its first /clock: those stamps are not times
+    valid_u, valid_y = np.nonzero(su.t_ns > 0)[0], np.nonzero(sy.t_ns > 0)[0]
+    if not len(valid_u) or not len(valid_y) or k[0] <= valid_u[0]:
+        raise RuntimeError(
+            f"{bag}: the PRBS started before the recorder had the time (no recorded settling interval); "
+            "lengthen settle_s"
+        )
+    t_prbs = float(tu[k[0] - 1])  # last sample at the offset (the input is held)
+    first = max(float(tu[valid_u[0]]), float(ty[valid_y[0]]))
+    start = max(first, t_prbs - idf.settle_s)
+    return start, t_prbs + idf.duration_s, t_prbs - start
+
+
+def _run_identification(exp: Experiment, out: Path, t0: float) -> Path:
+    """Run an identification experiment, then ``identify``; write the summary (see the module docstring)."""
+    import dataclasses
+
+    import numpy as np
+
+    from lambda_experiments import identify_cli
+    from lambda_model.identification import IdentificationError, load_identified_model
+    from lambda_model.parameters import load_parameters
+
+    idf = exp.identification
+    if exp.load_profile is None:
+        exp = dataclasses.replace(exp, load_profile=identification_profile(exp, out / "brake_profile.yaml"))
+    bag = run_once(exp, out, "bag")
+    start, end, settle = prbs_window(bag, idf)
+    argv = [
+        str(bag),
+        "--input",
+        idf.input,
+        "--output",
+        idf.output,
+        "--poles",
+        str(idf.poles),
+        "--zeros",
+        str(idf.zeros),
+        "--out",
+        str(out / "identify"),
+        "--start-s",
+        f"{start:.6f}",
+        "--end-s",
+        f"{end:.6f}",
+    ]
+    if settle >= 0.5 and "--offset" not in idf.args:  # equilibrium values (3.29-3.30) from the settling
+        argv += ["--offset", "equilibrium", "--equilibrium-s", f"{0.9 * settle:.6f}"]
+    argv += idf.args
+    try:
+        result = identify_cli.run(argv)
+    except (IdentificationError, FileNotFoundError, KeyError, ValueError) as exc:
+        raise RuntimeError(f"{exp.name}: identify found no model in {bag}: {exc}") from exc
+    model = load_identified_model(result["model"])
+    val = model.info.get("validation", {})
+    pfile = exp.plant_parameters.get("parameter_file") or None
+    ref = load_parameters(pfile).em if exp.target == "simulation" else None
+    summary = {
+        "experiment": exp.name,
+        "experiment_file": str(exp.path),
+        "bag": str(bag),
+        "model_file": result["model"],
+        "identify_argv": argv,
+        "prbs": {**idf.prbs, "settle_s": idf.settle_s, "duration_s": idf.duration_s},
+        "brake_setpoint_Nm": idf.brake_setpoint_Nm,
+        "speed_rpm": exp.speed_rpm,
+        "num": model.num.tolist(),
+        "den": model.den.tolist(),
+        "poles": [[float(p.real), float(p.imag)] for p in model.poles],
+        "zeros": [[float(z.real), float(z.imag)] for z in model.zeros],
+        "dc_gain": float(model.dc_gain),
+        "fit_percent": result.get("fit_percent"),
+        "residual_tests_passed": bool(result.get("passed")),
+        "validation": val,
+        "wall_time_s": time.monotonic() - t0,
+    }
+    lines = [
+        f"# {exp.title}",
+        "",
+        f"Experiment file `{exp.path}`; bag `{bag.name}`; identify: `identify {' '.join(argv)}`.",
+        "",
+        f"PRBS: {idf.prbs}, settle {idf.settle_s:g} s, PRBS part {idf.duration_s:g} s; brake "
+        f"{idf.brake_setpoint_Nm:g} N*m at {exp.speed_rpm:g} rpm; plant seed {exp.seed}, noise {exp.noise}.",
+        "",
+        f"Identified G(s) = ({_poly_str(model.num)}) / ({_poly_str(model.den)})",
+        "",
+        f"- poles: {', '.join(f'{p:.5g}' for p in model.poles)}",
+        f"- zeros: {', '.join(f'{z:.5g}' for z in model.zeros) or 'none'}",
+        f"- DC gain: {model.dc_gain:.6g}",
+        f"- validation fit: {summary['fit_percent']:.2f} %; residual tests "
+        f"{'passed' if summary['residual_tests_passed'] else 'FAILED'}",
+    ]
+    if ref is not None:
+        rnum, rden = np.asarray(ref.num, float), np.asarray(ref.den, float)
+        rp, rz = np.roots(rden), np.roots(rnum)
+        summary["plant_em"] = {
+            "num": rnum.tolist(),
+            "den": rden.tolist(),
+            "poles": [[float(p.real), float(p.imag)] for p in rp],
+            "zeros": [[float(z.real), float(z.imag)] for z in rz],
+            "dc_gain": float(rnum[-1] / rden[-1]),
+            "source": ref.model_file or "Eq. 3.48 (parameter file em.num/em.den)",
+        }
+        lines += [
+            "",
+            f"Plant's EM model ({summary['plant_em']['source']}): poles "
+            f"{', '.join(f'{p:.5g}' for p in rp)}; zeros {', '.join(f'{z:.5g}' for z in rz) or 'none'}; "
+            f"DC gain {summary['plant_em']['dc_gain']:.6g}.",
+        ]
+    lines += ["", "Use it in the plant: `em: {model_file: <this model.yaml>}` in a parameter file.", ""]
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "summary.md").write_text("\n".join(lines))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``run EXPERIMENT.yaml``."""
     ap = argparse.ArgumentParser(prog="run", description=__doc__.split("\n\n")[0])
-    ap.add_argument(
-        "experiment", help="experiment YAML (path or name in lambda_experiments/config/experiments)"
-    )
-    ap.add_argument(
-        "-o", "--reports", default="reports", help="parent folder of the report (default: reports)"
-    )
+    ap.add_argument("experiment", help="experiment YAML (path or name in lambda_experiments/config/experiments)")
+    ap.add_argument("-o", "--reports", default="reports", help="parent folder of the report (default: reports)")
     ap.add_argument("--no-baseline", action="store_true", help="skip the ICE-only baseline run")
     args = ap.parse_args(argv)
     try:
