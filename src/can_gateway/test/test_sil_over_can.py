@@ -1,36 +1,249 @@
-"""SIL over CAN (issue 8, last "Done when" bullet): HOOK, waits for the plant simulator's core.
+"""SIL over CAN (issue 8, last "Done when" bullet): Experiment I's 300 -> 500 N*m step at 1600 rpm.
 
-Recipe, all in one process on python-can's ``virtual`` interface:
+Two closed loops composed in one process on simulated time, same seed, same profile, same controller
+(``mu_controller_1600rpm.yaml``, lambda_ref from ``lambda_ref_map_cat3176b.yaml`` by the torque demand):
 
-1. ``chan = "sil_over_can"``; the plant side: ``port = CanTestbedPort(can.Bus(interface="virtual",
-   channel=chan))`` (``can_gateway.testbed_emulator``).
-2. Every plant step ``t`` (simulation seconds): ``cmds = port.step(t, sensors)`` with ``sensors`` the
-   plant's SI outputs ``{"N_e", "T_e", "N_tc", "p_im", "T_im", "lambda", "NOx", "opacity", "T_em",
-   "M_wb"}``; feed ``cmds.get("cmd", 0.0)`` [V] to the EM input and ``cmds.get("M_req")`` [N*m]
-   (or ``waterbrake_bridge.profile.setpoint(profile, t, N_e)`` directly) to the brake.
-3. ROS side in the ``ros`` harness: ``CanGatewayNode`` with ``channel=chan``, the virtual sensor and
-   the controller nodes; the bridge with ``profile_file=exp1_steps.yaml`` (or the pure profile).
-4. Record ``/sim/lambda_cylinder`` and compare with the topic-only SIL of the same profile:
-   RMS difference < 2 % of the mean.
+* topic-only SIL: plant simulator (``interface: topics``) -> virtual sensor -> mu-controller -> plant;
+* SIL over CAN: plant simulator (``interface: can``, python-can ``virtual`` bus) <-> can_gateway node
+  (same channel) -> virtual sensor -> mu-controller -> can_gateway -> EM_COMMAND frames -> plant; the
+  brake set-point goes the same way (topic -> gateway -> WB_SETPOINT frame -> plant).
 
-Expected deviation sources: CAN quantisation (p_im 2 kPa, T_e 0.125 % of T_ref, N_tc 4 rpm) and
-the frames' cycle times (IC1/TC 50 ms, EEC1 20 ms).
+Lock-step: the test advances the plant one 10 ms period at a time without publishing ``/clock``,
+waits until the period's sensor values are on the contract topics (CAN: every frame the plant sent
+has been decoded and published by the gateway), then publishes ``/clock`` (the virtual sensor, trigger
+``timer``, estimates on it), waits until the estimate has reached the controller, moves the controller's
+clock (its ``/clock`` is remapped to a topic the test publishes, so its tick never races the estimate),
+waits for the controller's command and until it has reached the plant (CAN: until an EM_COMMAND frame
+with that value is on the bus).  Each run is therefore the same sequence of computations whatever the
+machine's load (two runs in parallel print identical figures).
+
+The gateway's own timers (stale ages, EM watchdog, 10/20 ms TX cycle) run on the wall clock
+(``GatewayCore`` uses ``time.monotonic``; its node does not hand it the ROS clock even with
+``use_sim_time``), so the test makes them irrelevant to the outcome: a long EM watchdog and stale
+factor (a lock-step period can take longer than 0.2 s of wall time on a loaded machine), and the
+command frames are waited for on the bus instead of being assumed at their cycle time.
+
+Expected deviation sources between the two traces: CAN quantisation (p_im 2 kPa, T_e 0.125 % of
+T_ref = 2.3 N*m, N_tc 4 rpm, EM command 10 uV) and the frames' cycle times (IC1/TC 50 ms, EEC1 20 ms:
+the estimator sees p_im and N_tc held for up to 5 periods).  The figures printed: RMS difference of
+lambda_cyl relative to its mean over the whole run and over the 5 s after the step, and the minima.
 """
 
-import importlib.util
+import math
+import pathlib
 
+import numpy as np
 import pytest
 
+CONFIG = pathlib.Path(__file__).resolve().parents[2] / "lambda_mu_controller/config"
+MAP = "lambda_ref_map_cat3176b.yaml"
+DT = 0.01  # [s] plant period = controller period
+T_STEP, T_END = 1.0, 6.0  # [s] 300 -> 500 N*m at T_STEP
+SEED = 11
+CTL_CLOCK = "/sil_over_can/controller_clock"  # the controller's /clock, remapped (lock-step order)
+WAIT = 5.0  # [s] wall-time bound of every lock-step wait (never reached when the graph works)
 
-def test_sil_over_can_matches_topic_only_sil():
-    try:
-        spec = importlib.util.find_spec("lambda_plant_sim.plant")
-    except ModuleNotFoundError:
-        spec = None
-    if spec is None:
-        pytest.skip(
-            "needs the plant simulator's pure core (lambda_plant_sim, plant issue); recipe in the docstring"
-        )
-    pytest.skip(
-        "plant core present: wire the recipe of this module's docstring (coordinator / plant developer)"
+
+def _overrides(values):
+    from rclpy.parameter import Parameter
+
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def _wait(pred, timeout_s=WAIT):
+    from lambda_common.testing import wait_for
+
+    return wait_for(pred, timeout_s, period_s=0.0002)
+
+
+class _Spy:
+    """A second node on the virtual CAN channel: counts the plant's frames, decodes the gateway's commands."""
+
+    def __init__(self, channel):
+        import can
+
+        from can_gateway.decoder import FrameDecoder
+        from can_gateway.testbed_emulator import TestbedEmulator
+
+        self.bus = can.Bus(interface="virtual", channel=channel)
+        self.emu = TestbedEmulator()
+        self.dec = FrameDecoder()
+        self.frames: dict[str, int] = {}
+
+    def poll(self):
+        while (m := self.bus.recv(0.0)) is not None:
+            if self.emu.decode_command(m) is None:
+                name = self.dec.decode(m)[1]
+                self.frames[name] = self.frames.get(name, 0) + 1
+        return self.emu.commands
+
+    def count(self, *names):
+        return sum(self.frames.get(n, 0) for n in names)
+
+    def close(self):
+        self.bus.shutdown()
+
+
+def _run(ros, interface, channel):
+    """One closed-loop run; return (t, lambda_cyl, cmd) arrays."""
+    from rosgraph_msgs.msg import Clock
+
+    from lambda_common import contract as c
+    from lambda_mu_controller.controller_params import read_params_file
+    from lambda_mu_controller.mu_controller_node import MuControllerNode
+    from lambda_plant_sim.plant_sim_node import PlantSimNode
+    from lambda_virtual_sensor.virtual_sensor_node import VirtualSensorNode
+
+    nodes = []
+    plant = ros.add(PlantSimNode(context=ros.context, parameter_overrides=_overrides({
+        "lockstep": True, "seed": SEED, "noise": True, "initial_speed_rpm": 1600.0, "initial_torque_nm": 300.0,
+        "interface": interface, "can.interface": "virtual", "can.channel": channel,
+    })))  # fmt: skip
+    nodes.append(plant)
+    spy = gateway = None
+    if interface == "can":
+        from can_gateway.can_gateway_node import CanGatewayNode
+
+        spy = _Spy(channel)
+        gateway = ros.add(CanGatewayNode(context=ros.context, parameter_overrides=_overrides({
+            "use_sim_time": True, "interface": "virtual", "channel": channel,
+            # the core's timers are wall-clock: keep them out of a lock-step run (see the docstring)
+            "em_watchdog_timeout": 60.0, "stale_factor": 1000.0,
+        })))  # fmt: skip
+        nodes.append(gateway)
+    # trigger 'timer' in both runs: the gateway publishes a JointState per EEC1/TC/EM_FEEDBACK frame, all stamped
+    # with its clock, which the 'sample' trigger (one estimate per joint-state stamp) rejects as out of order
+    sensor = ros.add(VirtualSensorNode(context=ros.context, parameter_overrides=_overrides({
+        "use_sim_time": True, "trigger": "timer"})))  # fmt: skip
+    values = read_params_file(CONFIG / "mu_controller_1600rpm.yaml")
+    values.update({"use_sim_time": True, "autostart": True, "reference.source": "map",
+                   "reference.map_file": MAP, "reference.torque_input": "demand"})  # fmt: skip
+    # the controller's clock is its own topic, published by the test (see the module docstring)
+    ctl = ros.add(MuControllerNode(context=ros.context, parameter_overrides=_overrides(values),
+                                   cli_args=["--ros-args", "-r", f"{c.CLOCK.name}:={CTL_CLOCK}"]))  # fmt: skip
+    nodes += [sensor, ctl]
+    probe = ros.node(f"probe_{interface}")
+    nodes.append(probe)
+    log = {"cmd": [], "lam": [], "js": 0, "p_im": 0, "no_cmd": 0, "no_estimate": 0}
+
+    def on_js(_m):
+        log["js"] += 1
+
+    def on_p(_m):
+        log["p_im"] += 1
+
+    probe.create_subscription(c.msg_class(c.EM_COMMAND), c.EM_COMMAND.name,
+                              lambda m: log["cmd"].append(m.data), c.qos_profile(c.EM_COMMAND))  # fmt: skip
+    probe.create_subscription(c.msg_class(c.SIM_LAMBDA_CYLINDER), c.SIM_LAMBDA_CYLINDER.name,
+                              lambda m: log["lam"].append(m.data), c.qos_profile(c.SIM_LAMBDA_CYLINDER))  # fmt: skip
+    probe.create_subscription(c.msg_class(c.JOINT_STATES), c.JOINT_STATES.name, on_js, c.qos_profile(c.JOINT_STATES))
+    probe.create_subscription(c.msg_class(c.INTAKE_PRESSURE), c.INTAKE_PRESSURE.name, on_p,
+                              c.qos_profile(c.INTAKE_PRESSURE))  # fmt: skip
+    ctl_clock = probe.create_publisher(Clock, CTL_CLOCK, c.qos_profile(c.CLOCK))
+    sp = probe.create_publisher(c.msg_class(c.WATERBRAKE_TORQUE_SETPOINT), c.WATERBRAKE_TORQUE_SETPOINT.name,
+                                c.qos_profile(c.WATERBRAKE_TORQUE_SETPOINT))  # fmt: skip
+    source = gateway if gateway is not None else plant  # who publishes the test-bed topics
+    assert _wait(lambda: sp.get_subscription_count() >= 2, 10.0)  # (plant or gateway) and controller
+    assert _wait(lambda: probe.count_publishers(c.JOINT_STATES.name) >= 1 and source.count_subscribers(
+        c.JOINT_STATES.name) >= 3, 10.0)  # sensor, controller, probe  # fmt: skip
+    assert _wait(
+        lambda: (
+            plant.count_subscribers(c.CLOCK.name) >= (2 if gateway else 1) and ctl_clock.get_subscription_count() >= 1
+        ),
+        10.0,
     )
+
+    n_total = int(round(T_END / DT))
+    target = None
+    for k in range(n_total):
+        t = k * DT
+        new_target = 300.0 if t < T_STEP - 1e-9 else 500.0
+        sp.publish(c.msg_class(c.WATERBRAKE_TORQUE_SETPOINT)(data=new_target))
+        if new_target != target:  # the new set-point must be at the plant and the controller first
+            target = new_target
+            assert _wait(lambda v=target: ctl._torque_demand == v), "controller: set-point not received"
+            if spy is None:
+                assert _wait(lambda v=target: plant.plant.inputs["M_brake_set"] == v), "plant: no set-point"
+            else:
+                assert _wait(lambda v=target: abs(spy.poll().get("M_req", -1.0) - v) < 0.05), "no WB_SETPOINT"
+        n_cmd = len(log["cmd"])
+        assert plant.advance(1, publish_clock=False)
+        # this period's sensor values on the contract topics before the clock moves on
+        if spy is None:
+            assert _wait(lambda n=k + 1: log["js"] >= n), "joint states not delivered"
+        else:
+            spy.poll()
+            n_js, n_p = spy.count("EEC1", "TC", "EM_FEEDBACK"), spy.count("IC1")
+            assert n_js + n_p > 0 or k > 0
+            assert _wait(lambda a=n_js, b=n_p: log["js"] >= a and log["p_im"] >= b), (
+                f"gateway: {log['js']}/{n_js} joint states, {log['p_im']}/{n_p} pressures"
+            )
+        feedback = ctl._feedback
+        plant.publish_clock()  # plant, gateway, virtual sensor
+        # the controller's clock moves once this period's estimate has reached it
+        if not _wait(lambda f=feedback: ctl._feedback is not f, 1.0):
+            log["no_estimate"] += 1
+        clock = Clock(clock=plant._stamp(plant.plant.time))
+        ctl_clock.publish(clock)
+        if not _wait(lambda n=n_cmd: len(log["cmd"]) > n, 0.5):
+            ctl_clock.publish(clock)  # best effort: once more
+            if not _wait(lambda n=n_cmd: len(log["cmd"]) > n, 1.0):
+                log["no_cmd"] += 1  # no command this period: the plant keeps its input
+                continue
+        cmd = log["cmd"][-1]
+        if spy is None:
+            ok = _wait(lambda v=cmd: plant.plant.inputs["cmd_V"] == v)
+        else:
+            ok = _wait(lambda v=cmd: abs(spy.poll().get("cmd", math.nan) - v) <= 0.6e-5)
+        assert ok, f"command {cmd!r} did not reach the plant at t = {t + DT:.2f} s"
+    assert _wait(lambda: len(log["lam"]) >= n_total)
+    t = DT * np.arange(1, n_total + 1)
+    lam = np.asarray(log["lam"][:n_total])
+    cmd = np.asarray(log["cmd"])
+    counters = gateway.core.counters() if gateway is not None else {}
+    counters.update(no_cmd=log["no_cmd"], no_estimate=log["no_estimate"])
+    for node in nodes:
+        ros.executor.remove_node(node)
+        node.destroy_node()
+    if spy is not None:
+        spy.close()
+    return t, lam, cmd, counters
+
+
+@pytest.fixture
+def ros_single(ros_domain_id):
+    """A harness on a single-threaded executor (an order of magnitude faster in lock-step)."""
+    from lambda_common.testing import RosHarness
+
+    harness = RosHarness(ros_domain_id, executor="single")
+    yield harness
+    harness.close()
+
+
+@pytest.mark.slow
+def test_sil_over_can_matches_topic_only_sil(ros_single, capsys):
+    ros = ros_single
+    chan = f"sil_over_can_{ros.domain_id}"
+    t, lam_top, cmd_top, top = _run(ros, "topics", chan)
+    _, lam_can, cmd_can, counters = _run(ros, "can", chan)
+    assert lam_top.shape == lam_can.shape
+    assert np.all(np.isfinite(lam_can))
+    post = (t >= T_STEP) & (t < T_STEP + 5.0)
+    rms = float(np.sqrt(np.mean((lam_can - lam_top) ** 2)) / np.mean(lam_top))
+    rms_post = float(np.sqrt(np.mean((lam_can[post] - lam_top[post]) ** 2)) / np.mean(lam_top[post]))
+    with capsys.disabled():
+        print(
+            f"\nSIL over CAN vs topic-only SIL, Experiment I 300 -> 500 N*m at 1600 rpm ({T_END:.0f} s, seed {SEED}):"
+        )
+        print(f"  RMS(lambda_cyl CAN - topics) / mean = {100 * rms:.3f} % (whole run), "
+              f"{100 * rms_post:.3f} % (5 s after the step)")  # fmt: skip
+        print(f"  min lambda_cyl after the step: topics {lam_top[post].min():.4f}, CAN {lam_can[post].min():.4f}; "
+              f"command peak: topics {cmd_top.max():.4f} V, CAN {cmd_can.max():.4f} V")  # fmt: skip
+        print(f"  gateway: decoded {counters.get('decoded')}, decode errors {counters.get('decode_errors')}, "
+              f"tx {counters.get('tx')}, tx_zero {counters.get('tx_zero')}; periods without estimate/command: topics "
+              f"{top['no_estimate']}/{top['no_cmd']}, CAN {counters['no_estimate']}/{counters['no_cmd']}")  # fmt: skip
+    # the loop really closed over CAN: the step starved the engine and the EM assisted
+    assert lam_can[post].min() < lam_can[t < T_STEP].mean() - 0.2
+    assert cmd_can.max() > 0.01 and cmd_top.max() > 0.01
+    assert counters["decode_errors"] == 0
+    assert rms < 0.02, f"SIL over CAN deviates by {100 * rms:.2f} % RMS from the topic-only SIL"
