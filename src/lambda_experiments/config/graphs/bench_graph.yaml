@@ -7,6 +7,10 @@ virtual_sensor:
   ros__parameters:
     estimator: four_input
     publish_rate_hz: 100.0
+    # the gateway publishes one JointState per CAN frame (EEC1, TC, EM feedback) with the same
+    # stamp; the 'sample' trigger expects one complete sample per stamp, so the bench runs on the
+    # timer trigger (the SIL-over-CAN test does the same)
+    trigger: timer
 mu_controller:
   ros__parameters:
     autostart: false            # activate through the lifecycle services at the bench
