@@ -126,13 +126,15 @@ def graph_nodes(exp: Experiment, bag_dir: Path) -> list[NodeSpec]:
     sim = {"use_sim_time": True} if exp.accelerated else {}
     if exp.identification is not None:
         return _identification_nodes(exp, bag_dir, sim)
+    # the CAN gateway publishes one JointState per frame with a shared stamp: timer trigger there
+    sensor_trigger = {"trigger": "timer"} if exp.target == "testbed" else {}
     nodes = [
         NodeSpec(
             "lambda_experiments",
             "recorder",
             {**sim, "output_dir": str(bag_dir), "topics": _record_topics(exp)},
         ),
-        NodeSpec("lambda_virtual_sensor", "virtual_sensor", {**sim, "estimator": exp.estimator}),
+        NodeSpec("lambda_virtual_sensor", "virtual_sensor", {**sim, "estimator": exp.estimator, **sensor_trigger}),
     ]
     ctl = {**sim, "autostart": True, "feedback_topic": exp.feedback}
     ctl["controller_type"] = {"mu": "state_space", "pi": "pi", "none": "none"}[exp.controller_type]
