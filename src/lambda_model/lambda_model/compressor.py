@@ -4,11 +4,24 @@ MODEL II, ``Pi_c(m_c, N_tc)``, is computed from the impeller geometry: ideal ent
 with slip (2.22-2.31), incidence (2.32-2.35), friction with Haaland's factor (2.36-2.39), jet-wake
 mixing (2.40-2.41) and vane-less diffuser losses (2.42), corrected isentropic efficiency
 (2.43-2.45), pressure ratio (2.46-2.49) with the inlet state (2.50-2.55).  It is tabulated on a
-regular (N_tc, m_c) grid and inverted row by row on its stable (negative-slope) branch to MODEL I,
-``m_c(Pi_c, N_tc)``, by linear interpolation, as the thesis does.  Points above the peak of a
-speed line (surge side) or beyond the end of the table (high-flow side, where the efficiency has
-fallen below ``eta_min_map``; choke is not modelled, as in the thesis) are outside the map and are
-flagged, never silently extrapolated.
+regular (N_tc, m_c) grid and inverted on its stable (negative-slope) branch to MODEL I,
+``m_c(Pi_c, N_tc)``.  Points above the peak of a speed line (surge side) or beyond the end of the
+table (high-flow side, where the efficiency has fallen below ``eta_min_map``; choke is not
+modelled, as in the thesis) are outside the map and are flagged, never silently extrapolated.
+
+MODEL I is C1-continuous (deviation from the thesis' row-by-row linear inversion): the operating
+points of the engine lie on the flat top of the speed lines, a little below their peaks, where a
+piecewise-linear ``m_c(Pi_c, N_tc)`` has slope jumps of up to ~30 % between neighbouring cells
+(and the clamped rows above each row's peak add kinks along the speed); the plant's lambda gain
+then changed erratically with the step size.  Instead the peak ``(m_surge, Pi_hi)`` of every
+speed line is found exactly (golden section on MODEL II), the high-flow end where ``eta = eta_min_map``
+(bisection), and flow and efficiency are tabulated against the speed and the surge coordinate
+``rho = sqrt((Pi_hi(N) - Pi) / D(N))`` (``D`` a cubic above the branch's span), in which the inverse
+of a smooth maximum is smooth (``m - m_surge ~ rho``); both directions are interpolated by cubic
+convolution (Keys), ``Pi_hi`` and ``Pi_lo`` along the speed likewise.  The MODEL II residual of
+MODEL I is below 1e-5 in ``Pi``.  The evaluation is :func:`lambda_model.kernel.comp_lookup`, used
+by the plant kernel, :class:`CompressorMap` and the static model alike; ``tables.m1``/``eta1`` are
+that MODEL I sampled on a regular ``(N, Pi)`` grid for consumers that interpolate bilinearly.
 
 Deviations from the printed equations (documented, dimensionally necessary):
 
@@ -171,13 +184,16 @@ class _Tables:
     m_grid: np.ndarray  # kg/s, MODEL II columns
     Pi2: np.ndarray  # MODEL II Pi_c[N, m] (NaN outside the map)
     eta2: np.ndarray  # efficiency on the MODEL II grid
-    Pi_grid: np.ndarray  # MODEL I columns
-    m1: np.ndarray  # MODEL I m_c[N, Pi], clamped to the branch ends outside it
-    eta1: np.ndarray  # efficiency on the MODEL I grid (clamped likewise)
-    Pi_lo: np.ndarray  # per row: lowest Pi on the map (high-flow end)
+    Pi_grid: np.ndarray  # columns of the (N, Pi) resampling below
+    m1: np.ndarray  # MODEL I m_c[N, Pi] sampled from the smooth MODEL I (clamped outside the branch)
+    eta1: np.ndarray  # efficiency on the (N, Pi) grid (clamped likewise)
+    Pi_lo: np.ndarray  # per row: lowest Pi on the map (high-flow end, eta = eta_min_map)
     Pi_hi: np.ndarray  # per row: highest Pi (surge side, peak of the speed line)
     m_surge: np.ndarray  # per row: flow at the peak
     m_end: np.ndarray  # per row: flow at the high-flow end
+    rho_m: np.ndarray  # MODEL I m_c[N, rho], rho = sqrt((Pi_hi - Pi) / D(N)) on a regular [0, 1] grid
+    rho_eta: np.ndarray  # efficiency on the (N, rho) grid
+    D_coef: np.ndarray  # D(N) = polyval(D_coef, (N - N_0) / (N_end - N_0)), >= 1.02 (Pi_hi - Pi_lo)
 
 
 class CompressorMap:
@@ -195,7 +211,11 @@ class CompressorMap:
     """
 
     def __init__(self, tables: _Tables, cp_a: float, gamma_a: float, T_amb: float):
+        from lambda_model import kernel as _k
+
         self._t = tables
+        self._packed = _k.pack_model1(tables)
+        self._packed.flags.writeable = False
         self.cp_a = cp_a
         self.gamma_a = gamma_a
         self.T_amb = T_amb
@@ -232,13 +252,21 @@ class CompressorMap:
         """The raw tables (read-only arrays; used by the plant's compiled kernel)."""
         return self._t
 
+    @property
+    def packed(self) -> np.ndarray:
+        """MODEL I tables flattened for :func:`lambda_model.kernel.comp_lookup` (read-only)."""
+        return self._packed
+
     def pressure_ratio_range(self, N_tc):
         """Return ``(Pi_lo, Pi_hi)`` of the map at speed ``N_tc`` [rad/s] (NaN outside the speed range)."""
+        from lambda_model import kernel as _k
+
         N = np.asarray(N_tc, dtype=float)
-        inside = (N >= self._t.N_grid[0]) & (N <= self._t.N_grid[-1])
-        lo = np.where(inside, np.interp(N, self._t.N_grid, self._t.Pi_lo), np.nan)
-        hi = np.where(inside, np.interp(N, self._t.N_grid, self._t.Pi_hi), np.nan)
-        return lo, hi
+        Nf = np.ascontiguousarray(N.ravel())
+        lo = np.empty(Nf.size)
+        hi = np.empty(Nf.size)
+        _k.surge_range_many(Nf, self._packed, lo, hi)
+        return lo.reshape(N.shape), hi.reshape(N.shape)
 
     def surge_flow(self, N_tc):
         """Flow at the peak of the speed line (surge side end of MODEL I) [kg/s]."""
@@ -253,7 +281,7 @@ class CompressorMap:
 
     # ------------------------------------------------------------------ MODEL II
     def pressure_ratio(self, m_c, N_tc, check: bool = True):
-        """MODEL II: pressure ratio ``Pi_c(m_c, N_tc)`` by bilinear interpolation.
+        """MODEL II: pressure ratio ``Pi_c(m_c, N_tc)`` by bilinear interpolation of its table.
 
         Parameters
         ----------
@@ -278,7 +306,7 @@ class CompressorMap:
 
     # ------------------------------------------------------------------ MODEL I
     def mass_flow(self, Pi_c, N_tc, check: bool = True):
-        """MODEL I: mass flow ``m_c(Pi_c, N_tc)`` on the stable branch.
+        """MODEL I: mass flow ``m_c(Pi_c, N_tc)`` on the stable branch (C1-continuous, as the plant's kernel).
 
         Parameters
         ----------
@@ -311,15 +339,26 @@ class CompressorMap:
         valid : ndarray of bool
             True inside the map.
         """
-        Pi = np.asarray(Pi_c, dtype=float)
-        N = np.asarray(N_tc, dtype=float)
-        valid = self.in_map(Pi, N)
-        m = self._bilinear1(self._t.m1, Pi, N)
+        m, _, valid = self._model1(Pi_c, N_tc)
+        valid &= np.isfinite(np.asarray(Pi_c, dtype=float))
         return m, valid
 
     def efficiency_at_pressure_ratio(self, Pi_c, N_tc):
-        """Efficiency on the MODEL I grid, ``eta_is,c(m_c(Pi_c, N_tc), N_tc)`` (clamped like the flow)."""
-        return self._bilinear1(self._t.eta1, np.asarray(Pi_c, float), np.asarray(N_tc, float))
+        """Efficiency along MODEL I, ``eta_is,c(m_c(Pi_c, N_tc), N_tc)`` (clamped like the flow)."""
+        return self._model1(Pi_c, N_tc)[1]
+
+    def _model1(self, Pi_c, N_tc):
+        from lambda_model import kernel as _k
+
+        Pi, N = np.broadcast_arrays(np.asarray(Pi_c, dtype=float), np.asarray(N_tc, dtype=float))
+        shape = Pi.shape
+        Pf = np.ascontiguousarray(Pi.ravel())
+        Nf = np.ascontiguousarray(N.ravel())
+        m = np.empty(Pf.size)
+        e = np.empty(Pf.size)
+        ok = np.empty(Pf.size)
+        _k.comp_lookup_many(Pf, Nf, self._packed, m, e, ok)
+        return m.reshape(shape), e.reshape(shape), ok.reshape(shape) > 0.5
 
     # ------------------------------------------------------------------ thermodynamics
     def outlet_temperature(self, Pi_c, eta):
@@ -347,12 +386,6 @@ class CompressorMap:
         val = _bilinear(table, t.N_grid, t.m_grid, N, m)
         return np.where(out_of_range, np.nan, val)
 
-    def _bilinear1(self, table, Pi, N):
-        t = self._t
-        Nc = np.clip(N, t.N_grid[0], t.N_grid[-1])
-        Pic = np.clip(Pi, t.Pi_grid[0], t.Pi_grid[-1])
-        return _bilinear(table, t.N_grid, t.Pi_grid, Nc, Pic)
-
 
 def _bilinear(table, xg, yg, x, y):
     """Bilinear interpolation on a regular grid (x rows, y columns); NaN propagates."""
@@ -375,16 +408,103 @@ def _bilinear(table, xg, yg, x, y):
     )
 
 
+def _golden_max(f, a, b, n_iter: int = 45):
+    """Vectorised golden-section search for the maximum of ``f`` on ``[a, b]`` (elementwise)."""
+    r = (math.sqrt(5.0) - 1.0) / 2.0
+    a = np.array(a, float)
+    b = np.array(b, float)
+    c = b - r * (b - a)
+    d = a + r * (b - a)
+    fc, fd = f(c), f(d)
+    for _ in range(n_iter):
+        left = fc > fd  # maximum in [a, d]: d <- c, c new; else c <- d, d new
+        b = np.where(left, d, b)
+        a = np.where(left, a, c)
+        x_new = np.where(left, b - r * (b - a), a + r * (b - a))
+        f_new = f(x_new)
+        c, d, fc, fd = (
+            np.where(left, x_new, d),
+            np.where(left, c, x_new),
+            np.where(left, f_new, fd),
+            np.where(left, fc, f_new),
+        )
+    return 0.5 * (a + b)
+
+
+def _bisect(f, a, b, n_iter: int = 42):
+    """Vectorised bisection for a sign change of ``f`` in ``[a, b]`` (``f(a) >= 0 > f(b)``)."""
+    a = np.array(a, float)
+    b = np.array(b, float)
+    for _ in range(n_iter):
+        c = 0.5 * (a + b)
+        pos = f(c) >= 0.0
+        a = np.where(pos, c, a)
+        b = np.where(pos, b, c)
+    return 0.5 * (a + b)
+
+
+def _smooth_model1(N_grid, m_s, Pi_hi, D_coef, n_rho, n_samples, m_top, model2):
+    """MODEL I over ``(N, rho)``: invert each speed line on its stable branch (from the peak on).
+
+    The branch is sampled in flow from the peak ``m_s`` to ``m_top``; ``rho`` of the samples is
+    smooth and increasing along it (``m - m_s ~ rho`` at the peak), so cubic splines of flow and
+    efficiency against ``rho`` give the tables at the regular ``rho`` nodes.  Beyond the last
+    finite, falling sample (far outside the map) the flow is extrapolated linearly in ``rho``.
+    """
+    from scipy.interpolate import CubicSpline
+
+    n_speed = len(N_grid)
+    sig = np.linspace(0.0, 1.0, n_samples)
+    M = m_s[:, None] + (m_top - m_s)[:, None] * sig[None, :] ** 2  # denser near the peak
+    Pi_s, eta_s = model2(M, np.broadcast_to(N_grid[:, None], M.shape))
+    x = (N_grid - N_grid[0]) / (N_grid[-1] - N_grid[0])
+    D = np.polyval(D_coef, x)
+    rho_nodes = np.linspace(0.0, 1.0, n_rho)
+    rho_m = np.empty((n_speed, n_rho))
+    rho_eta = np.empty((n_speed, n_rho))
+    for k in range(n_speed):
+        p, e, m = Pi_s[k], eta_s[k], M[k]
+        good = np.isfinite(p) & np.isfinite(e) & (e > 0)
+        good[0] = True
+        dec = np.concatenate([[True], np.diff(p) < 0])
+        n = int(np.argmin(good & dec)) if not np.all(good & dec) else len(p)
+        r = np.sqrt(np.maximum(Pi_hi[k] - p[:n], 0.0) / D[k])
+        r[0] = 0.0
+        keep = np.concatenate([[True], np.diff(r) > 1e-12])
+        r, m_k, e_k = r[keep], m[:n][keep], e[:n][keep]
+        sm = CubicSpline(r, m_k, bc_type="natural")
+        se = CubicSpline(r, e_k, bc_type="natural")
+        inside = rho_nodes <= r[-1]
+        rho_m[k, inside] = sm(rho_nodes[inside])
+        rho_eta[k, inside] = se(rho_nodes[inside])
+        out = ~inside
+        if np.any(out):  # far beyond the high-flow end: linear continuation (outside the map)
+            dr = rho_nodes[out] - r[-1]
+            rho_m[k, out] = m_k[-1] + sm(r[-1], 1) * dr
+            rho_eta[k, out] = e_k[-1] + se(r[-1], 1) * dr
+    return rho_m, rho_eta
+
+
 @functools.lru_cache(maxsize=16)
 def _build_tables(comp, gas, amb, A_duct, n_speed, n_flow, n_pi) -> _Tables:
+    from lambda_model import kernel as _k
+
     N_grid = np.linspace(comp.N_min_rpm, comp.N_max_rpm, n_speed) * _RPM
     m_grid = np.linspace(0.0, comp.m_max, n_flow)
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # non-physical corners -> NaN
-        Pi2, eta2, _ = model2_pressure_ratio(m_grid[None, :], N_grid[:, None], comp, gas, amb, A_duct)
+
+    def model2(m, N):
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # non-physical corners -> NaN
+            Pi, eta, _ = model2_pressure_ratio(m, N, comp, gas, amb, A_duct)
+        return Pi, eta
+
+    Pi2, eta2 = model2(m_grid[None, :], N_grid[:, None])
     Pi_lo = np.empty(n_speed)
     Pi_hi = np.empty(n_speed)
     m_surge = np.empty(n_speed)
     m_end = np.empty(n_speed)
+    ipk_row = np.empty(n_speed, int)
+    iend_row = np.empty(n_speed, int)
+    eta_limited = np.zeros(n_speed, bool)
     valid2 = np.isfinite(Pi2) & np.isfinite(eta2) & (eta2 > 0)
     for k in range(n_speed):
         row = np.where(valid2[k], Pi2[k], -np.inf)
@@ -398,25 +518,60 @@ def _build_tables(comp, gas, amb, A_duct, n_speed, n_flow, n_pi) -> _Tables:
             and Pi2[k, iend + 1] < Pi2[k, iend]
         ):
             iend += 1
+        eta_limited[k] = (
+            iend + 1 < n_flow
+            and valid2[k, iend + 1]
+            and Pi2[k, iend + 1] < Pi2[k, iend]
+            and eta2[k, iend + 1] < comp.eta_min_map
+        )
         if iend == ipk:
             iend = min(ipk + 1, n_flow - 1)
-        Pi_hi[k] = Pi2[k, ipk]
-        Pi_lo[k] = Pi2[k, iend]
-        m_surge[k] = m_grid[ipk]
-        m_end[k] = m_grid[iend]
+        ipk_row[k], iend_row[k] = ipk, iend
         # outside the stable branch the MODEL II table is marked invalid
         keep = np.zeros(n_flow, bool)
         keep[ipk : iend + 1] = True
         Pi2[k, ~keep & ~((np.arange(n_flow) < ipk) & valid2[k])] = np.nan
     eta2 = np.where(np.isfinite(Pi2), eta2, np.nan)
+    # the peak of every speed line (surge) exactly, not at a grid node: golden section on MODEL II
+    a = m_grid[np.maximum(ipk_row - 1, 0)]
+    b = m_grid[np.minimum(ipk_row + 1, n_flow - 1)]
+    m_surge[:] = _golden_max(lambda m: np.nan_to_num(model2(m, N_grid)[0], nan=-1e9), a, b)
+    Pi_hi[:] = model2(m_surge, N_grid)[0]
+    # the high-flow end exactly where eta = eta_min_map (else the last node of the falling branch)
+    a = m_grid[iend_row]
+    b = m_grid[np.minimum(iend_row + 1, n_flow - 1)]
+    m_x = _bisect(lambda m: np.nan_to_num(model2(m, N_grid)[1], nan=-1.0) - comp.eta_min_map, a, b)
+    m_end[:] = np.where(eta_limited, m_x, m_grid[iend_row])
+    Pi_lo[:] = model2(m_end, N_grid)[0]
+    # surge coordinate normaliser: a smooth cubic D(N) above the branch's pressure-ratio span
+    x = (N_grid - N_grid[0]) / (N_grid[-1] - N_grid[0])
+    span = Pi_hi - Pi_lo
+    D_coef = np.polyfit(x, span, 3)
+    D_coef = D_coef * 1.02 * float(np.max(span / np.polyval(D_coef, x)))
+    m_top = np.minimum(m_end + 0.5 * (m_end - m_surge), comp.m_max * 1.5)
+    rho_m, rho_eta = _smooth_model1(N_grid, m_surge, Pi_hi, D_coef, n_pi, 2 * n_flow, m_top, model2)
+    # the (N, Pi) resampling of the smooth MODEL I (for bilinear consumers of ``m1``/``eta1``)
     Pi_grid = np.linspace(max(0.5, np.nanmin(Pi_lo) - 0.05), np.nanmax(Pi_hi) + 0.05, n_pi)
-    m1 = np.empty((n_speed, n_pi))
-    eta1 = np.empty((n_speed, n_pi))
-    for k in range(n_speed):
-        sl = slice(int(np.searchsorted(m_grid, m_surge[k])), int(np.searchsorted(m_grid, m_end[k])) + 1)
-        Pi_b = Pi2[k, sl][::-1]  # increasing
-        m_b = m_grid[sl][::-1]
-        e_b = eta2[k, sl][::-1]
-        m1[k] = np.interp(Pi_grid, Pi_b, m_b)  # clamps to the branch ends outside it
-        eta1[k] = np.interp(Pi_grid, Pi_b, e_b)
-    return _Tables(N_grid, m_grid, Pi2, eta2, Pi_grid, m1, eta1, Pi_lo, Pi_hi, m_surge, m_end)
+    tab = _Tables(N_grid, m_grid, Pi2, eta2, Pi_grid, None, None, Pi_lo, Pi_hi, m_surge, m_end, rho_m, rho_eta, D_coef)
+    T = _k.pack_model1(tab)
+    PP, NN = np.meshgrid(Pi_grid, N_grid)
+    m1 = np.empty(PP.size)
+    eta1 = np.empty(PP.size)
+    flag = np.empty(PP.size)
+    _k.comp_lookup_many(PP.ravel(), NN.ravel(), T, m1, eta1, flag)
+    return _Tables(
+        N_grid,
+        m_grid,
+        Pi2,
+        eta2,
+        Pi_grid,
+        m1.reshape(PP.shape),
+        eta1.reshape(PP.shape),
+        Pi_lo,
+        Pi_hi,
+        m_surge,
+        m_end,
+        rho_m,
+        rho_eta,
+        D_coef,
+    )

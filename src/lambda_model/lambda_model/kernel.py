@@ -18,6 +18,9 @@ Modelling notes (where the printed equations needed a reading, or the plant need
 * 2.9: the duct (``zeta_total``) and cooler (``k_dac m_c^2``) losses use the compressor flow of
   the previous step (1 ms), which removes the algebraic loop; at rest it is exact.
 * 2.11 is used in its ideal-gas form (see :mod:`lambda_model.compressor`).
+* MODEL I (:func:`comp_lookup`) is C1-continuous: cubic convolution over the speed and the surge
+  coordinate ``rho`` (see :mod:`lambda_model.compressor`), so the plant has no slope kinks near the
+  surge line, where the engine operates.
 * 2.98-2.99: the duct + cooler transport delay is applied to the charge-air *temperature*
   reaching the manifold (what travels with the gas); the mass flow itself couples through the
   pressure, which propagates acoustically, so it is not delayed (a delay inside the
@@ -270,66 +273,148 @@ N_D = 6
 
 
 @njit(cache=True)
-def comp_lookup(Pi, w_tc, T):
-    """MODEL I lookup: ``(m_c, eta_c, in_map)`` by bilinear interpolation on the (N, Pi) grid.
+def _cc(f0, f1, f2, f3, t):
+    """Cubic convolution (Keys, a = -1/2) between ``f1`` and ``f2`` at ``t`` in [0, 1]: C1, third order."""
+    t2 = t * t
+    t3 = t2 * t
+    return 0.5 * (
+        f0 * (-t3 + 2.0 * t2 - t) + f1 * (3.0 * t3 - 5.0 * t2 + 2.0) + f2 * (-3.0 * t3 + 4.0 * t2 + t) + f3 * (t3 - t2)
+    )
 
-    ``T`` holds ``[N0, dN, nN, Pi0, dPi, nPi]`` followed by the flattened ``m1``, ``eta1``
-    tables and the per-row ``Pi_lo``, ``Pi_hi`` vectors (see :func:`pack_tables`).
+
+@njit(cache=True)
+def _cc_vec(T, off, i, u):
+    """Cubic convolution in a padded vector ``T[off:]`` (one ghost node each side) on interval ``i``."""
+    a = off + i
+    return _cc(T[a], T[a + 1], T[a + 2], T[a + 3], u)
+
+
+@njit(cache=True)
+def _cc_tab(T, off, nc, i, u, j, v):
+    """Bicubic convolution in a padded table ``T[off:]`` (``nc`` padded columns) on cell ``(i, j)``."""
+    a = off + i * nc + j
+    r0 = _cc(T[a], T[a + 1], T[a + 2], T[a + 3], v)
+    a += nc
+    r1 = _cc(T[a], T[a + 1], T[a + 2], T[a + 3], v)
+    a += nc
+    r2 = _cc(T[a], T[a + 1], T[a + 2], T[a + 3], v)
+    a += nc
+    r3 = _cc(T[a], T[a + 1], T[a + 2], T[a + 3], v)
+    return _cc(r0, r1, r2, r3, u)
+
+
+@njit(cache=True)
+def comp_lookup(Pi, w_tc, T):
+    """MODEL I lookup ``(m_c, eta_c, in_map)``, C1-continuous (see :mod:`lambda_model.compressor`).
+
+    The flow and efficiency are tabulated against the speed and the surge coordinate
+    ``rho = sqrt((Pi_hi(N) - Pi) / D(N))`` (0 on the surge line, 1 beyond the high-flow end), in
+    which the inverse of a smooth speed line is smooth; both directions use cubic convolution,
+    ``Pi_hi``, ``Pi_lo`` along the speed too, ``D`` is a cubic polynomial.  Outside the map the
+    flow is clamped to the surge flow (above the speed line's peak) or to ``rho = 1`` and the flag
+    is False.  ``T`` is :func:`pack_model1`'s vector.
     """
     N0 = T[0]
     dN = T[1]
     nN = int(T[2])
-    P0 = T[3]
-    dP = T[4]
-    nP = int(T[5])
-    off_m = 6
-    off_e = off_m + nN * nP
-    off_lo = off_e + nN * nP
-    off_hi = off_lo + nN
+    nR = int(T[3])
+    ncol = nR + 2
+    off_m = 8
+    off_e = off_m + (nN + 2) * ncol
+    off_hi = off_e + (nN + 2) * ncol
+    off_lo = off_hi + nN + 2
     fx = (w_tc - N0) / dN
     ok = True
     if fx < 0.0:
         fx = 0.0
         ok = False
-    if fx > nN - 1.000001:
-        fx = nN - 1.000001
+    if fx > nN - 1.0:
+        fx = nN - 1.0
         ok = False
     i = int(fx)
+    if i > nN - 2:
+        i = nN - 2
     u = fx - i
-    lo = T[off_lo + i] * (1 - u) + T[off_lo + i + 1] * u
-    hi = T[off_hi + i] * (1 - u) + T[off_hi + i + 1] * u
+    hi = _cc_vec(T, off_hi, i, u)
+    lo = _cc_vec(T, off_lo, i, u)
     if Pi < lo or Pi > hi:
         ok = False
-    fy = (Pi - P0) / dP
-    if fy < 0.0:
-        fy = 0.0
-    if fy > nP - 1.000001:
-        fy = nP - 1.000001
+    x = fx / (nN - 1.0)
+    D = ((T[4] * x + T[5]) * x + T[6]) * x + T[7]
+    q = (hi - Pi) / D
+    if q < 0.0:
+        q = 0.0
+    fy = math.sqrt(q) * (nR - 1.0)
+    if fy > nR - 1.0:
+        fy = nR - 1.0
     j = int(fy)
+    if j > nR - 2:
+        j = nR - 2
     v = fy - j
-    a = off_m + i * nP + j
-    m = T[a] * (1 - u) * (1 - v) + T[a + nP] * u * (1 - v) + T[a + 1] * (1 - u) * v + T[a + nP + 1] * u * v
-    a = off_e + i * nP + j
-    e = T[a] * (1 - u) * (1 - v) + T[a + nP] * u * (1 - v) + T[a + 1] * (1 - u) * v + T[a + nP + 1] * u * v
+    m = _cc_tab(T, off_m, ncol, i, u, j, v)
+    e = _cc_tab(T, off_e, ncol, i, u, j, v)
     return m, e, ok
 
 
-def pack_tables(cmap) -> np.ndarray:
-    """Flatten a :class:`~lambda_model.compressor.CompressorMap`'s MODEL I tables for the kernel."""
-    t = cmap.tables
-    head = np.array(
-        [
-            t.N_grid[0],
-            t.N_grid[1] - t.N_grid[0],
-            len(t.N_grid),
-            t.Pi_grid[0],
-            t.Pi_grid[1] - t.Pi_grid[0],
-            len(t.Pi_grid),
-        ]
-    )
+@njit(cache=True)
+def comp_lookup_many(Pi, w_tc, T, m, e, ok):
+    """:func:`comp_lookup` over flat arrays ``Pi``, ``w_tc``; fills ``m``, ``e``, ``ok`` (0/1)."""
+    for k in range(Pi.shape[0]):
+        a, b, c = comp_lookup(Pi[k], w_tc[k], T)
+        m[k] = a
+        e[k] = b
+        ok[k] = 1.0 if c else 0.0
+
+
+@njit(cache=True)
+def surge_range_many(w_tc, T, lo, hi):
+    """``(Pi_lo, Pi_hi)`` of the map at the speeds ``w_tc`` (NaN outside the speed range)."""
+    N0 = T[0]
+    dN = T[1]
+    nN = int(T[2])
+    nR = int(T[3])
+    off_hi = 8 + 2 * (nN + 2) * (nR + 2)
+    off_lo = off_hi + nN + 2
+    for k in range(w_tc.shape[0]):
+        fx = (w_tc[k] - N0) / dN
+        if not (fx >= 0.0 and fx <= nN - 1.0):
+            lo[k] = math.nan
+            hi[k] = math.nan
+            continue
+        i = int(fx)
+        if i > nN - 2:
+            i = nN - 2
+        u = fx - i
+        hi[k] = _cc_vec(T, off_hi, i, u)
+        lo[k] = _cc_vec(T, off_lo, i, u)
+
+
+def _pad(a: np.ndarray, axis: int) -> np.ndarray:
+    """One ghost node each side along ``axis``, third-order extrapolation (Keys' boundary condition)."""
+    a = np.moveaxis(np.asarray(a, dtype=np.float64), axis, 0)
+    lo = 3.0 * a[0] - 3.0 * a[1] + a[2]
+    hi = 3.0 * a[-1] - 3.0 * a[-2] + a[-3]
+    return np.moveaxis(np.concatenate([lo[None], a, hi[None]]), 0, axis)
+
+
+def pack_model1(tables) -> np.ndarray:
+    """Flatten the smooth MODEL I tables of a :class:`~lambda_model.compressor.CompressorMap` (``_Tables``).
+
+    Layout: ``[N0, dN, nN, nR, D3, D2, D1, D0]``, the padded ``(nN+2, nR+2)`` flow and efficiency
+    tables over ``(N, rho)``, the padded ``Pi_hi`` and ``Pi_lo`` vectors.
+    """
+    t = tables
+    head = np.array([t.N_grid[0], t.N_grid[1] - t.N_grid[0], len(t.N_grid), t.rho_m.shape[1], *t.D_coef])
+    m = _pad(_pad(t.rho_m, 0), 1)
+    e = _pad(_pad(t.rho_eta, 0), 1)
     return np.ascontiguousarray(
-        np.concatenate([head, t.m1.ravel(), t.eta1.ravel(), t.Pi_lo, t.Pi_hi]), dtype=np.float64
+        np.concatenate([head, m.ravel(), e.ravel(), _pad(t.Pi_hi, 0), _pad(t.Pi_lo, 0)]), dtype=np.float64
     )
+
+
+def pack_tables(cmap) -> np.ndarray:
+    """Packed MODEL I tables of a :class:`~lambda_model.compressor.CompressorMap` for the kernel."""
+    return cmap.packed
 
 
 @njit(cache=True)

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize
 
+from lambda_model import kernel as _kernel
 from lambda_model.compressor import CompressorMap
 
 __all__ = [
@@ -181,11 +182,7 @@ class StaticModel:
         self.params = params
         self.delta = _delta(uncertainty)
         self.cmap = compressor_map or CompressorMap.from_parameters(params)
-        t = self.cmap.tables
-        self._N0, self._dN, self._nN = float(t.N_grid[0]), float(t.N_grid[1] - t.N_grid[0]), len(t.N_grid)
-        self._P0, self._dP, self._nP = float(t.Pi_grid[0]), float(t.Pi_grid[1] - t.Pi_grid[0]), len(t.Pi_grid)
-        self._m1, self._e1 = t.m1, t.eta1
-        self._lo, self._hi = t.Pi_lo, t.Pi_hi
+        self._T = self.cmap.packed
         e = params.engine
         c2, c1, c0 = np.polyfit(np.asarray(e.eta_v_N_rpm) / 1000.0, np.asarray(e.eta_v_values), 2)
         self._etav = (float(c0), float(c1), float(c2))
@@ -223,28 +220,9 @@ class StaticModel:
 
     # ------------------------------------------------------------------ compressor and cooler
     def _lookup(self, Pi: float, N_tc: float):
-        """MODEL I ``(m_c, eta_c, in_map)``: bilinear on the map's tables (same as the plant)."""
-        fx = (N_tc - self._N0) / self._dN
-        ok = True
-        if fx < 0.0:
-            fx, ok = 0.0, False
-        if fx > self._nN - 1.000001:
-            fx, ok = self._nN - 1.000001, False
-        i = int(fx)
-        u = fx - i
-        lo = self._lo[i] * (1 - u) + self._lo[i + 1] * u
-        hi = self._hi[i] * (1 - u) + self._hi[i + 1] * u
-        if Pi < lo or Pi > hi:
-            ok = False
-        fy = min(max((Pi - self._P0) / self._dP, 0.0), self._nP - 1.000001)
-        j = int(fy)
-        v = fy - j
-        m1, e1 = self._m1, self._e1
-        m = m1[i, j] * (1 - u) * (1 - v) + m1[i + 1, j] * u * (1 - v) + m1[i, j + 1] * (1 - u) * v
-        m += m1[i + 1, j + 1] * u * v
-        e = e1[i, j] * (1 - u) * (1 - v) + e1[i + 1, j] * u * (1 - v) + e1[i, j + 1] * (1 - u) * v
-        e += e1[i + 1, j + 1] * u * v
-        return float(m), float(e), ok
+        """MODEL I ``(m_c, eta_c, in_map)``: the plant kernel's own lookup on the map's tables."""
+        m, e, ok = _kernel.comp_lookup(float(Pi), float(N_tc), self._T)
+        return float(m), float(e), bool(ok)
 
     def pressure_ratio(self, p_im: float, m_c: float, eta_c: float) -> float:
         """Compressor pressure ratio from the manifold pressure and the duct/cooler losses (2.9-2.11)."""

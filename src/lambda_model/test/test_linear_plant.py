@@ -41,30 +41,49 @@ def _cmd_step(params):
     return 0.01 * (params.em.cmd_max - params.em.cmd_min)
 
 
-@pytest.mark.parametrize("key", ["1600", "1500"])
-def test_small_signal_check_table_5_2_points(params, points, key):
-    op, lm = points[key]
-    for inp, a in (("M_brake_set", 5.0), ("cmd_V", _cmd_step(params))):
-        r = small_signal_check(op, lm, inp, a)
-        print(f"{key} rpm, {inp} step {a}: NRMSE {r['nrmse']:.4f} (over range {r['nrmse_range']:.4f})")
-        assert r["nrmse"] < 0.05
+def _check(op, lm, inp, a):
+    """NRMSE of the full step, of a quarter step and of a 1e-4 step (the small-signal limit)."""
+    e1 = small_signal_check(op, lm, inp, a)["nrmse"]
+    e4 = small_signal_check(op, lm, inp, a / 4)["nrmse"]
+    e_lim = small_signal_check(op, lm, inp, a * 1e-4)["nrmse"]
+    return e1, e4, e_lim
 
 
-@pytest.mark.parametrize("key", ["prop1500", "prop1100"])
-def test_small_signal_check_propeller_points(params, points, key):
-    # DEVIATION (documented): along the propeller law the 5 %-for-5-N*m criterion does not hold in
-    # this plant.  The linearisation is exact in the small-signal limit (first assertion), but the
-    # plant's tabulated compressor map (bilinear MODEL I cells, operating points near the surge
-    # line) has slope kinks: the DC gain of lambda differs by up to ~12 % between a 3.7 N*m and a
-    # 14.7 N*m step at 1500 rpm, and lambda ~ 1/m_f is curved at the light loads of 1100 rpm.
+@pytest.mark.parametrize("key", ["1600", "1500", "prop1500", "prop1100"])
+def test_small_signal_check(params, points, key):
+    # 5 N*m load step and a command step of 1 % of its range: within 5 % NRMSE over 20 s.  The plant
+    # is smooth (C1 compressor map): the error is the curvature of the plant, so it scales with the
+    # step (quarter step ~ a quarter of the error) and vanishes in the small-signal limit.
     op, lm = points[key]
     for inp, a in (("M_brake_set", 5.0), ("cmd_V", _cmd_step(params))):
-        e_lim = small_signal_check(op, lm, inp, a * 1e-4)["nrmse"]
-        e1 = small_signal_check(op, lm, inp, a)["nrmse"]
-        e4 = small_signal_check(op, lm, inp, a / 4)["nrmse"]
-        print(f"{key}: {inp} step {a}: NRMSE {e1:.4f}, quarter step {e4:.4f}, 1e-4 step {e_lim:.2e}")
-        assert e_lim < 0.01
-        assert e1 < 0.15 and e4 < 0.15
+        e1, e4, e_lim = _check(op, lm, inp, a)
+        print(f"{key}: {inp} step {a:.4g}: NRMSE {e1:.4f}, quarter step {e4:.4f}, 1e-4 step {e_lim:.2e}")
+        assert e_lim < 1e-3
+        assert 0.2 < e4 / e1 < 0.3  # quadratic non-linearity, no kinks
+        if key == "prop1100" and inp == "cmd_V":
+            continue  # the lambda ~ 1/m_f curvature, see the next test
+        assert e1 < 0.05
+
+
+def test_small_signal_command_step_at_1100_rpm_is_the_fuel_curvature(params, points):
+    # DEVIATION (documented): at Table 5.4's lightest point (1100 rpm, propeller law) a command step
+    # of 1 % of its range (14.7 N*m of EM torque) removes 5.3 % of the fuel (gross engine torque
+    # 195 + 81 N*m loss); lambda = m_air / (AFR m_f) then moves by 1 / (1 - eps) instead of 1 + eps,
+    # a 5.6 % larger step than the tangent predicts.  No smooth plant with lambda ~ 1 / m_f can meet
+    # 5 % NRMSE with this step here; the test checks that the error is exactly that curvature.
+    from lambda_model.em import dc_gain
+    from lambda_model.static import StaticModel
+
+    op, lm = points["prop1100"]
+    a = _cmd_step(params)
+    r = small_signal_check(op, lm, "cmd_V", a)
+    sm = StaticModel(params)
+    w = op.N_e_rpm * RPM
+    eps = 1.0 - sm.fuel_flow(w, op.T_sp - a * dc_gain(params)) / sm.fuel_flow(w, op.T_sp)  # relative fuel change
+    gain_nl = r["y_nl"][-1] / r["y_lin"][-1] - 1.0  # secant over tangent at the end of the 20 s
+    print(f"prop1100 cmd step: NRMSE {r['nrmse']:.4f}, fuel change {eps:.4f}, gain ratio - 1 {gain_nl:.4f}")
+    assert gain_nl == pytest.approx(eps / (1.0 - eps), abs=0.005)
+    assert r["nrmse"] < 0.06
 
 
 def test_signs_and_stability(points):
