@@ -296,7 +296,15 @@ def _prbs_status(progress: _Progress, msg) -> None:
 
 
 def _watch_status(progress: _Progress, domain_id: int, prbs: bool = False):
-    """Subscribe the profile status (or, with ``prbs``, the PRBS source's diagnostics); return a closer."""
+    """Subscribe the profile status (or, with ``prbs``, the PRBS source's diagnostics).
+
+    Returns
+    -------
+    close : callable
+        Tears the monitor down.
+    node : rclpy.node.Node
+        The monitor node (also used to see the graph: who has started, who subscribes what).
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
@@ -328,7 +336,33 @@ def _watch_status(progress: _Progress, domain_id: int, prbs: bool = False):
         node.destroy_node()
         ctx.try_shutdown()
 
-    return close
+    return close, node
+
+
+def _wait_ready(monitor, spec: NodeSpec, timeout_s: float = 30.0) -> str | None:
+    """Wait until a started node is on the graph, so none publishes into a graph not yet listening.
+
+    For the recorder this includes its subscription to every contract topic it records.
+
+    Returns
+    -------
+    str or None
+        A problem description, or None when ready.
+    """
+    name = spec.executable
+    deadline = time.monotonic() + timeout_s
+    while name not in monitor.get_node_names():
+        if time.monotonic() > deadline:
+            return f"{name} did not appear on the ROS graph within {timeout_s:.0f} s"
+        time.sleep(0.05)
+    if name == "recorder":
+        topics = [t for t in spec.parameters.get("topics", []) if t in c.TOPICS]
+        for topic in topics:
+            while not any(i.node_name == name for i in monitor.get_subscriptions_info_by_topic(topic)):
+                if time.monotonic() > deadline:
+                    return f"the recorder did not subscribe to {topic} within {timeout_s:.0f} s"
+                time.sleep(0.05)
+    return None
 
 
 def _executable(spec: NodeSpec) -> Path:
@@ -337,8 +371,13 @@ def _executable(spec: NodeSpec) -> Path:
     return Path(get_package_prefix(spec.package)) / "lib" / spec.package / spec.executable
 
 
-def _run_processes(nodes: list[NodeSpec], progress: _Progress, timeout_s: float, log_dir: Path) -> list[str]:
-    """Start every node as a process, wait for the profile to finish, stop them; return problems."""
+def _run_processes(
+    nodes: list[NodeSpec], progress: _Progress, timeout_s: float, log_dir: Path, monitor=None
+) -> list[str]:
+    """Start every node as a process, wait for the profile to finish, stop them; return problems.
+
+    Each node is started once the one before it is on the graph (``monitor``, see :func:`_wait_ready`).
+    """
     procs: list[tuple[NodeSpec, subprocess.Popen, object]] = []
     problems: list[str] = []
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -348,7 +387,13 @@ def _run_processes(nodes: list[NodeSpec], progress: _Progress, timeout_s: float,
             log = open(log_dir / f"{spec.executable}.log", "w")
             proc = subprocess.Popen([str(_executable(spec)), *spec.ros_args()], stdout=log, stderr=subprocess.STDOUT)
             procs.append((spec, proc, log))
-            time.sleep(1.0 if spec.executable == "recorder" else 0.3)
+            if monitor is None:
+                time.sleep(1.0)
+                continue
+            problem = _wait_ready(monitor, spec)
+            if problem:
+                problems.append(problem)
+                break
         deadline = time.monotonic() + timeout_s
         while not progress.finished.is_set():
             if time.monotonic() > deadline:
@@ -459,11 +504,11 @@ def run_once(exp: Experiment, out_dir: Path, bag_name: str = "bag", domain_id: i
     rate = exp.rate if exp.accelerated else 1.0
     timeout = 60.0 + 3.0 * duration / rate
     progress = _Progress(exp.name)
-    close = _watch_status(progress, dom, prbs=idf is not None)
+    close, monitor = _watch_status(progress, dom, prbs=idf is not None)
     try:
         nodes = graph_nodes(exp, bag_dir)
         if exp.graph == "processes":
-            problems = _run_processes(nodes, progress, timeout, out_dir / "logs" / bag_name)
+            problems = _run_processes(nodes, progress, timeout, out_dir / "logs" / bag_name, monitor)
         else:
             problems = _run_composed(nodes, progress, timeout, dom)
     finally:
