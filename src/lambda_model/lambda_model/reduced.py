@@ -16,7 +16,7 @@ pole and zero are in rad/s either way.  The duct and cooler losses of the plant 
 thesis sets ``p_im = Pi_c p_amb``; here ``Pi_c`` of 5.14 is ``p_im / p_amb`` and the compressor
 sees the loss-corrected ratio of 2.9), so every model's equilibrium is the static model's
 (:mod:`lambda_model.static`).  Derivatives are central differences (relative step ``1e-5``;
-the compressor map is bilinear in cells of 500 rpm, far wider than the step).
+the compressor map is C1, interpolated over cells of 500 rpm, far wider than the step).
 
 Examples
 --------
