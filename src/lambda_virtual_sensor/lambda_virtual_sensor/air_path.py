@@ -39,12 +39,13 @@ RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
 
 
 class CompressorLookup:
-    """Scalar MODEL I lookup ``(m_c, eta_is_c, in_map) = f(Pi_c, N_tc)`` on a map's tables.
+    """Scalar MODEL I lookup ``(m_c, eta_is_c, in_map) = f(Pi_c, N_tc)`` on the plant's map.
 
     Parameters
     ----------
     cmap : lambda_model.compressor.CompressorMap
-        The plant's compressor map (shared, not copied physics).
+        The plant's compressor map (shared, not copied physics): the lookup is the plant's own
+        C1-continuous :func:`lambda_model.kernel.comp_lookup` on ``cmap.packed``.
 
     Notes
     -----
@@ -53,42 +54,16 @@ class CompressorLookup:
     """
 
     def __init__(self, cmap):
-        t = cmap.tables
-        self._N0 = float(t.N_grid[0])
-        self._dN = float(t.N_grid[1] - t.N_grid[0])
-        self._nN = len(t.N_grid)
-        self._P0 = float(t.Pi_grid[0])
-        self._dP = float(t.Pi_grid[1] - t.Pi_grid[0])
-        self._nP = len(t.Pi_grid)
-        self._m = t.m1.tolist()
-        self._e = t.eta1.tolist()
-        self._lo = t.Pi_lo.tolist()
-        self._hi = t.Pi_hi.tolist()
+        from lambda_model.kernel import comp_lookup
+
+        self._lookup = comp_lookup
+        self._T = cmap.packed
         self.cmap = cmap
 
     def __call__(self, Pi_c: float, N_tc: float) -> tuple[float, float, bool]:
         """Return ``(m_c [kg/s], eta_is_c [-], in_map)`` at ``Pi_c`` and ``N_tc`` [rad/s]."""
-        ok = True
-        fx = (N_tc - self._N0) / self._dN
-        if fx < 0.0:
-            fx, ok = 0.0, False
-        elif fx > self._nN - 1.000001:
-            fx, ok = self._nN - 1.000001, False
-        i = int(fx)
-        u = fx - i
-        lo = self._lo[i] * (1.0 - u) + self._lo[i + 1] * u
-        hi = self._hi[i] * (1.0 - u) + self._hi[i + 1] * u
-        if not lo <= Pi_c <= hi:
-            ok = False
-        fy = (Pi_c - self._P0) / self._dP
-        fy = min(max(fy, 0.0), self._nP - 1.000001)
-        j = int(fy)
-        v = fy - j
-        r0, r1 = self._m[i], self._m[i + 1]
-        m = (r0[j] * (1 - v) + r0[j + 1] * v) * (1 - u) + (r1[j] * (1 - v) + r1[j + 1] * v) * u
-        r0, r1 = self._e[i], self._e[i + 1]
-        e = (r0[j] * (1 - v) + r0[j + 1] * v) * (1 - u) + (r1[j] * (1 - v) + r1[j + 1] * v) * u
-        return m, e, ok
+        m, e, ok = self._lookup(float(Pi_c), float(N_tc), self._T)
+        return float(m), float(e), bool(ok)
 
 
 class AirPathConstants:

@@ -57,9 +57,19 @@ def test_node_gates_bad_inputs(ros):
             send(**kw)
             time.sleep(0.01)
 
-    # good inputs: lambda near the plant's 300 N*m value (4.0)
+    # discovery first (on a loaded machine it can take longer than a feed), then good inputs:
+    # lambda near the plant's 300 N*m value (4.0)
+    assert ros.wait_for(
+        lambda: all(p.get_subscription_count() >= 1 for p in (pub_js, pub_p, pub_t))
+        and src.count_publishers(contract.LAMBDA_VIRTUAL.name) >= 1,
+        15.0,
+    )
     feed(1.0)
-    assert ros.wait_for(lambda: len(got) > 10, 5.0)
+    for _ in range(10):  # keep feeding until the estimate flows (no fixed timing)
+        if ros.wait_for(lambda: len(got) > 10, 0.5):
+            break
+        feed(0.5)
+    assert len(got) > 10
     assert 3.0 < got[-1] < 5.0, got[-1]
     assert node.diagnostics.get("estimate")[0] in (0, 1)
 
