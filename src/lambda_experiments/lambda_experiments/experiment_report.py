@@ -51,7 +51,7 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
 
 @dataclass
 class RunSeries:
-    """The report signals of one run, in seconds from the first message.
+    """The report signals of one run, in seconds from its first test-bed (joint-state) sample.
 
     Parameters
     ----------
@@ -90,8 +90,15 @@ def load_run(bag: Path | str) -> RunSeries:
     present = set(bag_reader.bag_info(bag).topics)
     wanted = {k: spec for k, (spec, _, _) in SIGNALS.items() if spec.partition(":")[0] in present}
     raw = series.read_series(bag, list(wanted.values())) if wanted else {}
-    starts = [s.t_ns[0] for s in raw.values() if s.t_ns.size]
-    t0 = min(starts) if starts else 0
+    # time origin: the first test-bed sample (the plant's first period in simulation), so runs of
+    # one profile line up; messages logged before the simulated clock started (at time 0) do not
+    # shift it
+    origin = raw.get(SIGNALS["N_e"][0]) if "N_e" in wanted else None
+    if origin is not None and origin.t_ns.size:
+        t0 = int(origin.t_ns[0])
+    else:
+        starts = [s.t_ns[0] for s in raw.values() if s.t_ns.size]
+        t0 = min(starts) if starts else 0
     t, y = {}, {}
     for key, spec in wanted.items():
         s = raw[spec]

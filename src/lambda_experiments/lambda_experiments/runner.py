@@ -154,8 +154,14 @@ def graph_nodes(exp: Experiment, bag_dir: Path) -> list[NodeSpec]:
     return nodes
 
 
-def _plant_spec(exp: Experiment, initial_torque: float, initial_cmd: float = 0.0) -> NodeSpec:
+def _plant_spec(exp: Experiment, initial_torque: float, initial_cmd: float = 0.0, listeners: int = 2) -> NodeSpec:
+    """Return the plant simulator's node spec.
+
+    The plant holds simulated time at 0 until ``listeners`` nodes subscribe to the joint states
+    (recorder, virtual sensor), so the recording misses nothing of the run.
+    """
     plant = {
+        "wait_for_subscribers": listeners,
         "accelerated": exp.accelerated,
         "rate_factor": exp.rate,
         "seed": exp.seed,
@@ -224,7 +230,7 @@ def _identification_nodes(exp: Experiment, bag_dir: Path, sim: dict) -> list[Nod
         ),
     ]
     if exp.target == "simulation":  # the plant starts at the equilibrium with the command at the offset
-        nodes.append(_plant_spec(exp, _first_torque(exp.load_profile), float(idf.prbs["offset_V"])))
+        nodes.append(_plant_spec(exp, _first_torque(exp.load_profile), float(idf.prbs["offset_V"]), listeners=1))
     else:
         nodes.append(NodeSpec("can_gateway", "can_gateway", dict(exp.can)))
     # the PRBS source last, once the recorder has the simulated time (it logs with it)
@@ -384,6 +390,11 @@ def _run_processes(
     try:
         for spec in nodes:
             time.sleep(spec.start_delay_s)
+            if spec.executable == "plant_sim" and monitor is not None:
+                # every node already started that subscribes to the joint states (recorder,
+                # virtual sensor, controller) must be matched before simulated time starts
+                listeners = len(monitor.get_subscriptions_info_by_topic(c.JOINT_STATES.name))
+                spec.parameters["wait_for_subscribers"] = max(listeners, 1)
             log = open(log_dir / f"{spec.executable}.log", "w")
             proc = subprocess.Popen([str(_executable(spec)), *spec.ros_args()], stdout=log, stderr=subprocess.STDOUT)
             procs.append((spec, proc, log))

@@ -86,6 +86,10 @@ _PARAM_DEFAULTS = {
     "can.channel": "lambda_testbed",
     "can.bitrate": 250000,
     "can.reference_torque": DEFAULT_REFERENCE_TORQUE,  # [N*m] EEC1 torque reference (= the gateway's)
+    # hold the simulation at its initial state until the joint-state topic has this many matched
+    # subscriptions (e.g. recorder + virtual sensor), at most wait_timeout_s of wall time
+    "wait_for_subscribers": 0,
+    "wait_timeout_s": 30.0,
 }
 INTERFACES = ("topics", "can", "both")
 
@@ -134,6 +138,11 @@ def _check_parameter(name: str, value) -> str | None:
         return f"integration_step_s: value {value!r} outside [1e-4, 5e-3] s"
     if name == "command_timeout_s" and not (finite(value) and 0.0 <= value <= 60.0):
         return f"command_timeout_s: value {value!r} outside [0, 60] s (0: never stale)"
+    is_int = isinstance(value, int) and not isinstance(value, bool)
+    if name == "wait_for_subscribers" and not (is_int and 0 <= value <= 100):
+        return f"wait_for_subscribers: value {value!r} must be an integer in [0, 100]"
+    if name == "wait_timeout_s" and not (finite(value) and 0.0 <= value <= 600.0):
+        return f"wait_timeout_s: value {value!r} outside [0, 600] s"
     if name in ("accelerated", "lockstep", "noise") and not isinstance(value, bool):
         return f"{name}: value {value!r} is not a boolean"
     if name == "parameter_file" and not isinstance(value, str):
@@ -193,6 +202,8 @@ class PlantSimNode(Node):
         self._schedule = None  # TickSchedule of the wall timer (None in lock-step)
         self._stats_schedule = None  # the last timer's schedule (kept for timing_stats in lock-step)
         self._timing_diag_at = 0.0
+        self._released = False  # wait_for_subscribers satisfied (or timed out)
+        self._wait_started: float | None = None
         self.can_link = None
         self._can_error: str | None = None
         self._can_retry_at = 0.0
@@ -499,12 +510,40 @@ class PlantSimNode(Node):
         schedule = self._schedule
         if schedule is None:
             return
+        if self._hold_for_subscribers():
+            return
         now = time.monotonic()
         n = schedule.tick(now)
         self.advance(n)
         if now - self._timing_diag_at >= 1.0:
             self._timing_diag_at = now
             self._report_timing(schedule, now)
+
+    def _hold_for_subscribers(self) -> bool:
+        """Return True while the start waits for ``wait_for_subscribers`` joint-state subscriptions.
+
+        Nothing is lost at the start of a run: the simulation (and /clock) begins once the
+        recorder and the estimator listen. On release the schedule restarts, so real-time mode
+        does not catch up the waiting time.
+        """
+        if self._released:
+            return False
+        need = int(self._p("wait_for_subscribers"))
+        now = time.monotonic()
+        if self._wait_started is None:
+            self._wait_started = now
+        have = self._pub["joint_states"].get_subscription_count() if "joint_states" in self._pub else need
+        if have >= need or now - self._wait_started > float(self._p("wait_timeout_s")):
+            self._released = True
+            if have < need:
+                self.diagnostics.set("timing", WARN, f"started after {self._p('wait_timeout_s')} s with {have} of "
+                                     f"{need} joint-state subscribers")
+            self._make_timer()
+            return True
+        if now - self._timing_diag_at >= 1.0:
+            self._timing_diag_at = now
+            self.diagnostics.set("timing", OK, f"waiting for {need} joint-state subscribers ({have} so far)")
+        return True
 
     def _report_timing(self, schedule, now: float) -> None:
         v = self._timing_now

@@ -225,3 +225,19 @@ def test_accelerated_mode_advances_one_period_per_tick_when_it_cannot_keep_up(ro
     level, msg, values = node.diagnostics.get("timing")
     assert level == WARN and "cannot keep up" in msg
     assert int(values["late_ticks"]) > 0 and 0.0 < float(values["achieved_rate_factor"]) < 1000.0
+
+
+def test_start_waits_for_the_joint_state_listeners(ros):
+    """wait_for_subscribers: simulated time stays at its start until the listeners are matched, so
+    a recorder started before the plant misses nothing; then the first /clock is the first period."""
+    clock = _Sink(ros, [contract.CLOCK])
+    node = _node(ros, accelerated=True, rate_factor=5.0, publish_rate_hz=50.0, wait_for_subscribers=1)
+    ros.wait_for(lambda: False, 1.0)
+    assert clock[contract.CLOCK] == [] and node.plant.time == 0.0
+    assert "waiting for 1 joint-state subscribers" in node.diagnostics.get("timing")[1]
+    joints = _Sink(ros, [contract.JOINT_STATES])
+    assert ros.wait_for(lambda: len(joints[contract.JOINT_STATES]) >= 5, 10.0)
+    first = clock[contract.CLOCK][0].clock
+    assert first.sec + first.nanosec * 1e-9 == pytest.approx(0.02, abs=1e-9)
+    stamp = joints[contract.JOINT_STATES][0].header.stamp
+    assert stamp.sec + stamp.nanosec * 1e-9 == pytest.approx(0.02, abs=1e-9)  # nothing skipped
