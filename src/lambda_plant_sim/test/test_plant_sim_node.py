@@ -199,10 +199,22 @@ def test_stale_em_command_falls_back_to_zero(ros):
     assert "stale" in node.diagnostics.get("inputs")[1]
 
 
-def test_accelerated_mode_advances_one_period_per_tick_when_it_cannot_keep_up(ros):
+@pytest.fixture
+def ros_single(ros_domain_id):
+    """A single-threaded harness: a 10 us timer starves rclpy's multi-threaded executor's other callbacks."""
+    from lambda_common.testing import RosHarness
+
+    harness = RosHarness(ros_domain_id, executor="single")
+    yield harness
+    harness.close()
+
+
+def test_accelerated_mode_advances_one_period_per_tick_when_it_cannot_keep_up(ros_single):
     """A wall period far below a tick's cost: every /clock step is still exactly one period."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
+
+    ros = ros_single
 
     clocks = []
     sink = ros.node("clock_sink")
@@ -214,7 +226,7 @@ def test_accelerated_mode_advances_one_period_per_tick_when_it_cannot_keep_up(ro
     node.set_parameters([Parameter("lockstep", value=True)])  # stop the timer
     ros.wait_for(lambda: False, 0.2)  # a tick in flight finishes
     stats = node.timing_stats()
-    # the multi-threaded executor may hand the callbacks over out of order: sort by time
+    # sort by time (delivery order is not part of the contract)
     t = sorted(m.clock.sec + m.clock.nanosec * 1e-9 for m in clocks)
     steps = {round((b - a) / 0.01, 6) for a, b in zip(t, t[1:], strict=False)}
     assert steps == {1.0}, steps  # no catch-up jumps

@@ -25,8 +25,8 @@ def test_bridge_runs_a_profile_reports_progress_and_end(ros, tmp_path):
     prof = tmp_path / "short.yaml"
     prof.write_text(
         "speed_rpm: 1600\nsegments:\n"
-        "  - {type: step, torque: 300, dwell: 0.6, phase: base}\n"
-        "  - {type: step, torque: 400, dwell: 0.6, phase: up}\n"
+        "  - {type: step, torque: 300, dwell: 1.5, phase: base}\n"
+        "  - {type: step, torque: 400, dwell: 1.5, phase: up}\n"
     )
     bridge = ros.add(
         WaterbrakeBridgeNode(
@@ -62,6 +62,9 @@ def test_bridge_runs_a_profile_reports_progress_and_end(ros, tmp_path):
         contract.qos_profile(contract.WATERBRAKE_PROFILE_STATUS),
     )
     assert ros.wait_for(lambda: status and status[-1]["state"] == "idle", 5.0)
+    # the set-point stream must be matched before the (wall-clock) profile starts
+    assert ros.wait_for(lambda: bridge.count_subscribers(contract.WATERBRAKE_TORQUE_SETPOINT.name) >= 1, 10.0)
+    ros.wait_for(lambda: False, 0.3)
     assert sps == []  # idle: nothing published
     assert not _call(ros, probe, "/waterbrake_bridge/pause").success
     res = _call(ros, probe, "/waterbrake_bridge/start")
