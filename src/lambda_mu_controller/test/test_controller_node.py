@@ -125,6 +125,17 @@ class Probe:
         return {n: parameter_value_to_python(v) for n, v in zip(names, res.values, strict=True)}
 
 
+@pytest.fixture
+def ros(ros_domain_id):
+    """This module's harness: single-threaded (each sim-time step waits for the node's command;
+    rclpy's multi-threaded executor makes that ~10x slower)."""
+    from lambda_common.testing import RosHarness
+
+    harness = RosHarness(ros_domain_id, executor="single")
+    yield harness
+    harness.close()
+
+
 def _start(ros, values):
     """Controller node on sim time + probe; sim time starts at 1 s."""
     node = ros.add(
