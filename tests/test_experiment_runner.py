@@ -88,3 +88,9 @@ def test_short_step_runs_end_to_end_with_baseline_and_report(tmp_path):
     assert cmp["lambda_deficit_baseline"] > 0.0
     assert cmp["lambda_deficit"] < cmp["lambda_deficit_baseline"]  # EM assist cuts the deficit
     assert math.isnan(summary["opacity_peak_pct"]) or summary["opacity_peak_pct"] >= 0.0
+    # settled plateaus against the static model of Ch. 4 (the EM back at rest): within 3 %
+    plateaus = [p for p in summary["plateaus"] if "p_im_error" in p]
+    assert [p["brake_setpoint_Nm"] for p in plateaus] == [500.0]  # the 4 s base is shorter than a plateau
+    for p in plateaus:
+        assert abs(p["p_im_error"]) < 0.03 * p["p_im_static"]
+        assert abs(p["N_tc_error"]) < 0.03 * p["N_tc_static"]

@@ -234,14 +234,23 @@ def step_figures(
     return out
 
 
-def _static_prediction(N_e: float, M: float):
-    """Return (N_tc, p_im) of the static model at (N_e [rad/s], brake torque [N·m]), or None."""
-    try:
-        from lambda_model import static
+_STATIC_MODEL = []
 
-        op = static.steady_state(N_e=N_e, M_req=M)
+
+def _static_prediction(N_e: float, M: float):
+    """Return (N_tc [rad/s], p_im [Pa]) of the static model at (N_e [rad/s], brake torque [N·m]).
+
+    The static model is Ch. 4's with the nominal CAT 3176B parameters; None where it has no solution.
+    """
+    try:
+        from lambda_model.parameters import load_parameters
+        from lambda_model.static import StaticModel
+
+        if not _STATIC_MODEL:
+            _STATIC_MODEL.append(StaticModel(load_parameters()))
+        op = _STATIC_MODEL[0].solve(N_e * 60.0 / (2.0 * math.pi), M_req=M)
         return float(op.N_tc), float(op.p_im)
-    except Exception:
+    except Exception:  # outside the model's range: the report shows no error for that plateau
         return None
 
 
