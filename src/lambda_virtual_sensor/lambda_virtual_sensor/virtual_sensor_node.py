@@ -337,24 +337,32 @@ class VirtualSensorNode(Node):
         self._run_estimator(t, joint["N_e"], joint["N_tc"], p_im, joint.get("T_e"), T_im)
 
     # ------------------------------------------------------------------ estimator cycle
-    def _check_silence(self) -> None:
-        """Sample trigger: report inputs that have stopped arriving (nothing is computed here)."""
+    def _check_silence(self) -> bool:
+        """Report a missing estimator, input faults, missing or stale inputs in diagnostics.
+
+        Returns
+        -------
+        bool
+            True when every required input is present and fresh (nothing is computed here).
+        """
         if self.estimator is None:
             self.diagnostics.set("estimate", ERROR, "no estimator (see configuration)")
-            return
+            return False
         if self._faults:
             self.diagnostics.set("estimate", ERROR, "; ".join(sorted(self._faults.values())))
-            return
+            return False
         now = self._now()
         timeout = float(self.get_parameter("stale_timeout_s").value)
         missing = [k for k in self._required() if k not in self._inputs]
         if missing:
             self.diagnostics.set("estimate", STALE, f"waiting for inputs {missing}")
-            return
+            return False
         stale = {k: now - self._inputs[k][2] for k in self._required() if now - self._inputs[k][2] > timeout}
         if stale:
             ages = ", ".join(f"{k} {a:.3f} s" for k, a in stale.items())
             self.diagnostics.set("estimate", STALE, f"stale inputs (age > {timeout} s): {ages}")
+            return False
+        return True
 
     def _required(self) -> tuple[str, ...]:
         if self.get_parameter("estimator").value == "ntc_only":
@@ -363,25 +371,12 @@ class VirtualSensorNode(Node):
 
     def _on_timer(self) -> None:
         if self._sample_mode():
-            self._check_silence()
+            self._check_silence()  # the sample trigger computes on input; the timer only reports
             return
-        if self.estimator is None:
-            self.diagnostics.set("estimate", ERROR, "no estimator (see configuration)")
-            return
-        if self._faults:
-            self.diagnostics.set("estimate", ERROR, "; ".join(sorted(self._faults.values())))
+        if not self._check_silence():
             return
         now = self._now()
         timeout = float(self.get_parameter("stale_timeout_s").value)
-        missing = [k for k in self._required() if k not in self._inputs]
-        if missing:
-            self.diagnostics.set("estimate", STALE, f"waiting for inputs {missing}")
-            return
-        stale = {k: now - self._inputs[k][2] for k in self._required() if now - self._inputs[k][2] > timeout}
-        if stale:
-            ages = ", ".join(f"{k} {a:.3f} s" for k, a in stale.items())
-            self.diagnostics.set("estimate", STALE, f"stale inputs (age > {timeout} s): {ages}")
-            return
         v = {k: val[0] for k, val in self._inputs.items()}
         T_im = v.get("T_im") if self.get_parameter("use_T_im").value else None
         if T_im is not None and now - self._inputs["T_im"][2] > timeout:
