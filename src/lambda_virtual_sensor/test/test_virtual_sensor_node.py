@@ -98,7 +98,9 @@ def test_node_gates_bad_inputs(ros):
     # stale: stop sending (out-of-order latch cleared by a good message first)
     stamp_s[0] += 100.0
     feed(0.3)
-    time.sleep(0.5)
+    # once the node reports the inputs stale (whatever the machine's load), nothing more comes out
+    assert ros.wait_for(lambda: node.diagnostics.get("estimate")[0] == STALE, 5.0)
+    ros.wait_for(lambda: False, 0.2)  # deliveries already in flight
     n0 = len(got)
     time.sleep(0.5)
     assert len(got) == n0
