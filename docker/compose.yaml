@@ -18,10 +18,13 @@ services:
     command: ["ros2", "run", "lambda_virtual_sensor", "virtual_sensor"]
   mu_controller:
     <<: *node
-    command: ["ros2", "run", "lambda_mu_controller", "mu_controller", "--ros-args", "-p", "autostart:=true"]
+    command: ["ros2", "run", "lambda_mu_controller", "mu_controller", "--ros-args",
+              "--params-file", "/ws/install/share/lambda_mu_controller/config/mu_controller_1600rpm.yaml",
+              "-p", "autostart:=true"]
   waterbrake_bridge:
     <<: *node
-    command: ["ros2", "run", "waterbrake_bridge", "waterbrake_bridge"]
+    command: ["ros2", "run", "waterbrake_bridge", "waterbrake_bridge", "--ros-args",
+              "-p", "profile_file:=exp1_steps.yaml", "-p", "autostart:=true"]
   recorder:
     <<: *node
     command: ["ros2", "run", "lambda_experiments", "recorder", "--ros-args", "-p", "output_dir:=/ws/bags/compose_run"]
