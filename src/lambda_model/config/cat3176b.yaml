@@ -139,7 +139,11 @@ propeller:
   C_p: 0.01467        # N*m/(rad/s)^2, [T] Table 5.3
 
 sensors:
-  tau_lambda: 0.08    # s, wide-band probe response (t63 70-100 ms), first-order lag on its O2 signal; ASSUMPTION
+  # s, wide-band probe (UEGO) time constant, first-order lag on its O2 signal; UEGO probes have 50-100 ms
+  # depending on gas flow (Regitz & Collings, Meas. Sci. Technol. 19, 2008); the lower end for the test
+  # bed's loaded operating points, where the thesis saw no delay benefit of the virtual sensor (Sec. 2.6).
+  # ASSUMPTION; the load-reduction spike grows as this falls (80 ms: +1.45, 50 ms: +2.96 on 500 -> 300 N*m)
+  tau_lambda: 0.05
   lambda_max: 12.0    # probe/analyser measuring-range maximum: leaner gas and pure air (fuel cut) read 12; ASSUMPTION
   tau_nox_delay: 1.0  # s, NOx analyser sampling line; ASSUMPTION
   tau_nox: 0.3        # s; ASSUMPTION

@@ -1,7 +1,7 @@
 # lambda_ref(T_ice, N_e) map (thesis Sec. 6.3): equilibrium in-cylinder lambda of the plant
 # (lambda_model.plant.HybridPlant.steady_state, EM at 0 V), written by
 #   python -m lambda_model.reference_map
-# parameter file: cat3176b.yaml  sha256: af1454abd64d1bc85fe7e5a0d985685079e8ca015b736b2235377d40e58e55fd
+# parameter file: cat3176b.yaml  sha256: c31239259b1be75fc213adb1b9bd038937b523505f6ebe5a9bafbc7f993989e9
 # Rows: T_ice_Nm [N*m] (the torque demand without an optimiser); columns: N_e_rad_s [rad/s]
 # (1000, 1100, 1300, 1500, 1600, 1700, 1900 rpm). Bilinear, clamped at the edges.
 # Filled along the torque axis (no equilibrium): [(1200.0, 1600.0), (1000.0, 1700.0), (800.0, 1900.0)]

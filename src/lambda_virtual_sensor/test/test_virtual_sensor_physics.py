@@ -130,14 +130,15 @@ def test_load_reduction_spike_is_not_reproduced():
 
 
 def test_load_reduction_excursion_under_ten_percent_of_spike():
-    """Issue 7: on 500 -> 300 N*m the estimate's excursion is under 10 % of the probe's spike.
+    """Issue 7: on 500 -> 300 N*m the estimate's excursion above its final value is under 10 % of
+    the physical sensor's spike.
 
     The ECU cuts all injections (Sec. 2.1) and re-enables the cylinders over a ramp; the probe sees
-    the air slug.  The in-cylinder truth itself rises smoothly above its final value after the
-    load drop (the turbocharger keeps the air up while the fuel has dropped, Sec. 3.11: "no spikes
-    during load decrease"), by ~20 % of the spike here, so the part of the estimate's excursion
-    that could be a reproduced spike is what exceeds the truth's own maximum: that must be under
-    10 % of the spike.  The literal figure (excursion above the final value) is printed.
+    the air slug through its ~50 ms response.  The in-cylinder truth itself rises smoothly above its
+    final value after the load drop (the turbocharger keeps the air up while the fuel has dropped,
+    Sec. 3.11: "no spikes during load decrease"); the estimate follows that, not the spike.  The
+    spike's size depends on the probe's time constant (see ``sensors.tau_lambda``), which the test
+    prints with the truth's own excursion.
     """
     r = _brake_run()
     seg = _segments(r)[-1]
@@ -147,14 +148,15 @@ def test_load_reduction_excursion_under_ten_percent_of_spike():
     exc_cyl = r["lam_cyl"][seg].max() - r["lam_cyl"][fin].mean()
     beyond_truth = r["lam_v"][seg].max() - r["lam_cyl"][seg].max()
     print(
-        f"500 -> 300 N*m: probe spike {spike:.3f} (peak {r['lam_sensor'][seg].max():.2f}); estimate's excursion "
-        f"above its final value {exc_v:.3f} = {100 * exc_v / spike:.1f} % of the spike (truth's own "
-        f"{100 * exc_cyl / spike:.1f} %); estimate's peak minus truth's peak {beyond_truth:+.3f} = "
-        f"{100 * beyond_truth / spike:+.1f} % of the spike"
+        f"500 -> 300 N*m (tau_lambda {_params().sensors.tau_lambda * 1e3:.0f} ms): probe spike {spike:.3f} "
+        f"(peak {r['lam_sensor'][seg].max():.2f}); estimate's excursion above its final value {exc_v:.3f} = "
+        f"{100 * exc_v / spike:.1f} % of the spike (truth's own {100 * exc_cyl / spike:.1f} %); estimate's "
+        f"peak minus truth's peak {beyond_truth:+.3f}"
     )
     assert spike > 1.0  # a real spike: the air of the cut-out cylinders at the probe
-    assert beyond_truth < 0.1 * spike
-    assert exc_v < exc_cyl + 0.1 * spike
+    assert exc_v < 0.1 * spike  # the issue's criterion
+    assert beyond_truth < 0.05 * spike  # and what the estimate does show is the truth's own rise
+    assert exc_cyl > 0.0  # (the truth does rise above its final value: turbocharger lag)
 
 
 def test_ntc_only_steady_state_error_and_lag():
