@@ -17,22 +17,15 @@ Example::
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import hashlib
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from lambda_model.parameters import parameter_set_sha256
+
 __all__ = ["main", "parameter_set_sha256", "build_and_write"]
-
-
-def parameter_set_sha256(params) -> str:
-    """SHA-256 of the parameter values (canonical JSON of the dataclasses, file comments ignored)."""
-    d = dataclasses.asdict(params)
-    d.pop("source", None)
-    return hashlib.sha256(json.dumps(d, sort_keys=True, default=float).encode()).hexdigest()
 
 
 def _fmt(x: float) -> str:

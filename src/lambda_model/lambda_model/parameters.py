@@ -18,6 +18,8 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -47,6 +49,7 @@ __all__ = [
     "load_parameters",
     "parameters_from_dict",
     "default_parameter_file",
+    "parameter_set_sha256",
 ]
 
 
@@ -638,3 +641,24 @@ def load_parameters(path: str | os.PathLike | None = None) -> Parameters:
         return parameters_from_dict(data, source=str(p))
     except ParameterError as exc:
         raise ParameterError(f"{p}: {exc}") from None
+
+
+def parameter_set_sha256(params: Parameters) -> str:
+    """SHA-256 of a parameter set's values.
+
+    Canonical JSON of the dataclasses (sorted keys); the file's comments, layout and path do not
+    enter, so files derived from the set (design models, the reference map) record this.
+
+    Parameters
+    ----------
+    params : Parameters
+        The parameter set.
+
+    Returns
+    -------
+    str
+        64 lower-case hex digits.
+    """
+    d = dataclasses.asdict(params)
+    d.pop("source", None)
+    return hashlib.sha256(json.dumps(d, sort_keys=True, default=float).encode()).hexdigest()

@@ -15,7 +15,6 @@ Run ``python -m lambda_model.reference_map -o FILE`` to write the map in the YAM
 from __future__ import annotations
 
 import argparse
-import hashlib
 import math
 import sys
 from pathlib import Path
@@ -109,7 +108,8 @@ def write_map(
     params : lambda_model.parameters.Parameters
         Plant parameter set.
     parameter_file : str
-        Name of the parameter file (recorded with its SHA-256 when it exists).
+        Name of the parameter file (recorded with the parameter set's value hash,
+        :func:`lambda_model.parameters.parameter_set_sha256`).
     torques_nm, speeds_rpm : sequence of float
         Axes (see :func:`equilibrium_lambda_map`).
 
@@ -117,15 +117,15 @@ def write_map(
     -------
     Path
     """
+    from lambda_model.parameters import parameter_set_sha256
+
     lam, filled = equilibrium_lambda_map(params, torques_nm, speeds_rpm)
-    digest = ""
-    if parameter_file and Path(parameter_file).is_file():
-        digest = hashlib.sha256(Path(parameter_file).read_bytes()).hexdigest()
     lines = [
         "# lambda_ref(T_ice, N_e) map (thesis Sec. 6.3): equilibrium in-cylinder lambda of the plant",
         "# (lambda_model.plant.HybridPlant.steady_state, EM at 0 V), written by",
         "#   python -m lambda_model.reference_map",
-        f"# parameter file: {Path(parameter_file).name or 'default'}  sha256: {digest or '-'}",
+        f"# parameter file: {Path(parameter_file).name or 'default'}  "
+        f"parameter set sha256: {parameter_set_sha256(params)}",
         "# Rows: T_ice_Nm [N*m] (the torque demand without an optimiser); columns: N_e_rad_s [rad/s]",
         f"# ({', '.join(f'{n:.0f}' for n in speeds_rpm)} rpm). Bilinear, clamped at the edges.",
         f"# Filled along the torque axis (no equilibrium): {filled if filled else 'none'}",

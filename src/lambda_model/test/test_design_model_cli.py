@@ -33,6 +33,12 @@ def test_committed_design_models_are_readable():
         "design_model_1500.yaml",
         "design_model_propeller.yaml",
     }
+    from lambda_model.design_model_cli import parameter_set_sha256
+    from lambda_model.parameters import load_parameters
+
+    current = parameter_set_sha256(load_parameters())
     for f in files:
         dm = read_design_model(f)
         assert float(np.real(dm.G_n(0))) > 0 and float(np.real(dm.G_d_n(0))) < 0
+        # provenance: made from today's parameter set (else re-run scripts/design-controllers.sh --models)
+        assert dm.parameter_set_sha256 == current, f"{f.name} was made from another parameter set"

@@ -1,7 +1,7 @@
 # lambda_ref(T_ice, N_e) map (thesis Sec. 6.3): equilibrium in-cylinder lambda of the plant
 # (lambda_model.plant.HybridPlant.steady_state, EM at 0 V), written by
 #   python -m lambda_model.reference_map
-# parameter file: cat3176b.yaml  sha256: c31239259b1be75fc213adb1b9bd038937b523505f6ebe5a9bafbc7f993989e9
+# parameter file: cat3176b.yaml  parameter set sha256: 66fa16f71729166f23235821e53513de82a2b026e4d585029a9dc1b7b799345d
 # Rows: T_ice_Nm [N*m] (the torque demand without an optimiser); columns: N_e_rad_s [rad/s]
 # (1000, 1100, 1300, 1500, 1600, 1700, 1900 rpm). Bilinear, clamped at the edges.
 # Filled along the torque axis (no equilibrium): [(1200.0, 1600.0), (1000.0, 1700.0), (800.0, 1900.0)]

@@ -93,3 +93,14 @@ def test_selector_sources_and_stamps():
     assert mp.current(1.0) == (pytest.approx(2.25), 0.9)
     with pytest.raises(ValueError):
         ReferenceSelector("map")
+
+
+def test_shipped_plant_map_was_made_from_todays_parameter_set():
+    # provenance of lambda_ref_map_cat3176b.yaml (written by python -m lambda_model.reference_map,
+    # re-made by scripts/design-controllers.sh): its header records the parameter set's value hash
+    from lambda_model.parameters import load_parameters, parameter_set_sha256
+
+    head = (CONFIG / "lambda_ref_map_cat3176b.yaml").read_text().splitlines()[:6]
+    line = next(x for x in head if x.startswith("# parameter file:"))
+    digest = line.split("parameter set sha256:")[1].strip()
+    assert digest == parameter_set_sha256(load_parameters()), "re-run scripts/design-controllers.sh"
