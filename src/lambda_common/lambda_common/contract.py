@@ -144,6 +144,14 @@ SIM_LAMBDA_CYLINDER = Topic(
 )
 SIM_FUEL_FLOW = Topic("/sim/fuel_flow", _F64, "kg/s", QOS_SENSOR, "injected fuel flow (truth)")
 SIM_AIR_FLOW = Topic("/sim/air_flow", _F64, "kg/s", QOS_SENSOR, "cylinder air flow (truth)")
+SIM_EM_COMMAND_APPLIED = Topic(
+    "/sim/em/command_applied",
+    "sensor_msgs/msg/JointState",
+    "V",
+    QOS_SENSOR,
+    "EM command cmd the plant applied in each step (truth): one joint electric_motor, effort = cmd [V] "
+    "(no position/velocity); header.stamp = simulated time at which the step using it began",
+)
 
 # --- infrastructure
 DIAGNOSTICS = Topic(

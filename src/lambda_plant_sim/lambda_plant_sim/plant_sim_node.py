@@ -6,6 +6,14 @@ the governor set speed, and publishes the test-bed topics (joint states, intake 
 temperature, exhaust lambda/O2/NOx/opacity, brake torque), the ``/sim/...`` truth and diagnostics.
 The O2 reading is the wet O2 fraction of a lean C_aH_b exhaust at the probe's lambda.
 
+Applied command: after every step the node publishes ``/sim/em/command_applied``
+(``contract.SIM_EM_COMMAND_APPLIED``, a one-joint ``JointState``, effort = cmd [V]) with the EM
+command the plant held during that step (after clamping and the stale fallback) and stamped with
+the time at which the step began.  A command arriving between two steps takes effect at the next
+one, up to a period after it was published; this topic says when, so an identification of
+command -> EM torque (thesis Sec. 3.7) can use the input the plant really had.  Published in every
+mode and interface (it is simulator truth, like the other ``/sim/...`` topics).
+
 Modes
 -----
 real time (default)
@@ -22,6 +30,9 @@ accelerated (``accelerated:=true``)
 lock-step (``lockstep:=true``)
     No timer: the owner calls :meth:`PlantSimNode.advance` (e.g. from a test) to step the plant
     by whole periods without waiting for wall time; ``/clock`` and stamps as in accelerated mode.
+
+In real-time mode the applied command's stamp is the node clock at publication minus the length of
+the step (the wall time the step's start corresponds to); with simulated time it is exact.
 
 Test-bed interface (``interface``)
 ----------------------------------
@@ -251,6 +262,7 @@ class PlantSimNode(Node):
             "sim_lambda": pub(c.SIM_LAMBDA_CYLINDER),
             "sim_fuel": pub(c.SIM_FUEL_FLOW),
             "sim_air": pub(c.SIM_AIR_FLOW),
+            "em_applied": pub(c.SIM_EM_COMMAND_APPLIED),
             "clock": pub(c.CLOCK),
         }
 
@@ -536,8 +548,11 @@ class PlantSimNode(Node):
         if have >= need or now - self._wait_started > float(self._p("wait_timeout_s")):
             self._released = True
             if have < need:
-                self.diagnostics.set("timing", WARN, f"started after {self._p('wait_timeout_s')} s with {have} of "
-                                     f"{need} joint-state subscribers")
+                self.diagnostics.set(
+                    "timing",
+                    WARN,
+                    f"started after {self._p('wait_timeout_s')} s with {have} of {need} joint-state subscribers",
+                )
             self._make_timer()
             return True
         if now - self._timing_diag_at >= 1.0:
@@ -596,6 +611,7 @@ class PlantSimNode(Node):
                 self._can_receive()
             self._check_stale()
             dt = float(n_periods) / float(self._timing_now["publish_rate_hz"])
+            applied = (plant.time, plant.inputs["cmd_V"])  # what this step holds, from when
             try:
                 y = plant.step(dt)
             except FloatingPointError:
@@ -611,7 +627,7 @@ class PlantSimNode(Node):
                 )
                 self.get_logger().error("plant state became non-finite; publication stopped")
                 return False
-            self._publish(y, publish_clock)
+            self._publish(y, publish_clock, applied)
             in_map = bool(y["compressor_in_map"])
             if not in_map and not self._out_of_map:
                 self.diagnostics.set("plant", WARN, "compressor outside its map (flow clamped)", t_sim=plant.time)
@@ -654,16 +670,31 @@ class PlantSimNode(Node):
             command_rejected=link.command_rejected,
         )
 
-    def _stamp(self, t_sim: float):
+    def _stamp(self, t_sim: float, ago_s: float = 0.0):
+        """Stamp of simulated time ``t_sim``; in real time the node clock now minus ``ago_s`` [s]."""
         if self._timing_now["accelerated"] or self._timing_now["lockstep"]:
             from builtin_interfaces.msg import Time
 
             # whole nanoseconds first: a summed time just below a second must not lose that second
             sec, nanosec = divmod(int(round(t_sim * 1e9)), 1000000000)
             return Time(sec=sec, nanosec=nanosec)
+        if ago_s > 0.0:
+            from rclpy.duration import Duration
+
+            return (self.get_clock().now() - Duration(nanoseconds=int(round(ago_s * 1e9)))).to_msg()
         return self.get_clock().now().to_msg()
 
-    def _publish(self, y: dict, publish_clock: bool = True) -> None:
+    def _publish_applied(self, t_start: float, cmd_V: float, t_end: float) -> None:
+        """Publish the EM command held over the step [t_start, t_end], stamped with its start."""
+        from sensor_msgs.msg import JointState
+
+        msg = JointState()
+        msg.header.stamp = self._stamp(t_start, ago_s=t_end - t_start)
+        msg.name = [contract.JOINT_ELECTRIC_MOTOR]
+        msg.effort = [float(cmd_V)]
+        self._pub["em_applied"].publish(msg)
+
+    def _publish(self, y: dict, publish_clock: bool = True, applied: tuple | None = None) -> None:
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import FluidPressure, JointState, Temperature
         from std_msgs.msg import Float64
@@ -678,6 +709,8 @@ class PlantSimNode(Node):
         sim_time = self._timing_now["accelerated"] or self._timing_now["lockstep"]
         if sim_time and publish_clock:
             self._pub["clock"].publish(Clock(clock=stamp))
+        if applied is not None:
+            self._publish_applied(applied[0], applied[1], y["t"])
         for key, name in (("sim_lambda", "lambda_cyl"), ("sim_fuel", "m_f"), ("sim_air", "m_air")):
             self._pub[key].publish(Float64(data=float(y[name])))
         if self._can_cfg is not None and self._can_cfg["interface"] == "can":
