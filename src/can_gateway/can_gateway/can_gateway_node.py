@@ -4,14 +4,31 @@ Decoded frames become contract topics (joint states, intake pressure and tempera
 NOx, O2, opacity, water-brake torque); the EM command and the water-brake set-point topics become
 periodic command frames.  Bus faults are handled in the core (reconnect with back-off); this
 module maps parameters, topics and diagnostics only.
+
+Joint states: the joint quantities come in three messages (EEC1: N_e, T_e; TC: N_tc; EM_FEEDBACK:
+N_em, T_em).  Every decoded joint frame updates a cache; a frame of the ``joint_state_trigger``
+message (default ``EEC1``, the engine's 20 ms cycle) publishes ONE JointState, stamped at its
+arrival, with the latest value of every joint that is not stale.  ``any`` publishes on every
+joint frame (2-3 JointStates per cycle).  Without the trigger message no JointState is published
+(its joint is stale then).
+
+Clock: with ``use_sim_time`` (read at start only) the core's ages, stale timeouts, EM watchdog and
+transmit schedule run on the node's ROS clock (:class:`can_gateway.sim_clock.MonotonicClock`:
+never decreasing, backward jumps absorbed); the reconnect back-off stays on the wall clock, and
+once simulated time has not moved for ``em_watchdog_wall_timeout`` wall seconds (stalled, or
+before the first ``/clock``) the EM frames carry the zero command on the wall clock's 10 ms cycle
+(the ``clock`` diagnostic says so).  Without ``use_sim_time`` everything runs on
+``time.monotonic``.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import time
 
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from can_gateway import dbc as _dbc
@@ -20,7 +37,9 @@ from can_gateway.quantities import (
     DEFAULT_BAROMETRIC_PRESSURE,
     DEFAULT_REFERENCE_TORQUE,
     DEFAULT_SOURCE_ADDRESS,
+    QUANTITIES,
 )
+from can_gateway.sim_clock import MonotonicClock
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, STALE, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
@@ -36,6 +55,8 @@ PARAMETERS = {
     "stale_factor": 5.0,  # stale after this many cycle times without a valid value
     "stale_timeout_min": 0.1,  # [s] floor of every stale timeout
     "em_watchdog_timeout": 0.2,  # [s] EM command age after which the zero command is sent
+    "em_watchdog_wall_timeout": 1.0,  # [s] wall time without simulated time moving -> zero command (sim only)
+    "joint_state_trigger": "EEC1",  # DBC message whose frames publish the JointState; "any": every joint frame
     "source_address": DEFAULT_SOURCE_ADDRESS,  # J1939 source address of the gateway's frames
     "reconnect_backoff_initial": 0.1,  # [s]
     "reconnect_backoff_max": 5.0,  # [s]
@@ -58,9 +79,41 @@ _JOINTS = (
     (contract.JOINT_TURBOCHARGER, "N_tc", None),  # no torque measurement: effort 0
 )
 _JOINT_KEYS = {"N_e", "T_e", "N_em", "T_em", "N_tc"}
+JOINT_STATE_ANY = "any"
+_POSITIVE = (
+    "reference_torque",
+    "barometric_pressure",
+    "em_watchdog_timeout",
+    "em_watchdog_wall_timeout",
+    "diagnostics_period",
+    "reconnect_backoff_initial",
+    "reconnect_backoff_max",
+)
 
 
-def validate(name: str, value, known_interfaces=None) -> str | None:
+def joint_messages(db=None) -> dict[str, tuple[str, ...]]:
+    """Return the DBC messages that carry a joint quantity, with those quantities.
+
+    Parameters
+    ----------
+    db : cantools Database, optional
+        The loaded DBC (the package's by default); messages missing from it are left out.
+
+    Returns
+    -------
+    dict of str to tuple of str
+        ``{message name: (quantity keys)}``, e.g. ``{"EEC1": ("N_e", "T_e"), ...}``.
+    """
+    db = db if db is not None else _dbc.load_database()
+    names = {m.name for m in db.messages}
+    out: dict[str, tuple[str, ...]] = {}
+    for q in QUANTITIES:
+        if q.key in _JOINT_KEYS and q.message in names:
+            out[q.message] = (*out.get(q.message, ()), q.key)
+    return out
+
+
+def validate(name: str, value, known_interfaces=None, db=None) -> str | None:
     """Return why a parameter value is invalid, or None.
 
     Parameters
@@ -71,6 +124,8 @@ def validate(name: str, value, known_interfaces=None) -> str | None:
         Proposed value.
     known_interfaces : iterable of str, optional
         Accepted python-can interfaces (``can.VALID_INTERFACES`` by default).
+    db : cantools Database, optional
+        The loaded DBC, against which ``joint_state_trigger`` is checked (the package's by default).
 
     Returns
     -------
@@ -98,15 +153,23 @@ def validate(name: str, value, known_interfaces=None) -> str | None:
         return "bitrate must be 10 kbit/s .. 1 Mbit/s"
     if name == "receive_filters":
         try:
-            parse_filters(
-                value, index=_dbc.MessageIndex(_dbc.load_database()) if value.strip() == "dbc" else None
-            )
+            parse_filters(value, index=_dbc.MessageIndex(_dbc.load_database()) if value.strip() == "dbc" else None)
         except ValueError as exc:
             return str(exc)
-    if (
-        name in ("reference_torque", "barometric_pressure", "em_watchdog_timeout", "diagnostics_period")
-        and value <= 0
-    ):
+    if name == "joint_state_trigger" and value != JOINT_STATE_ANY:
+        carriers = joint_messages(db)
+        known = db if db is not None else _dbc.load_database()
+        if value not in {m.name for m in known.messages}:
+            return (
+                f"joint_state_trigger: no message {value!r} in the DBC; use one of {sorted(carriers)}"
+                f" or {JOINT_STATE_ANY!r}"
+            )
+        if value not in carriers:
+            return (
+                f"joint_state_trigger: message {value!r} carries no joint quantity ({sorted(_JOINT_KEYS)});"
+                f" use one of {sorted(carriers)} or {JOINT_STATE_ANY!r}"
+            )
+    if name in _POSITIVE and value <= 0:
         return f"{name} must be > 0"
     if name == "stale_factor" and value < 1.0:
         return "stale_factor must be >= 1 (cycle times)"
@@ -114,8 +177,6 @@ def validate(name: str, value, known_interfaces=None) -> str | None:
         return "stale_timeout_min must be >= 0"
     if name == "source_address" and not 0 <= value <= 253:
         return "source_address must be a J1939 address 0..253"
-    if name in ("reconnect_backoff_initial", "reconnect_backoff_max") and value <= 0:
-        return f"{name} must be > 0"
     if name == "max_send_failures" and value < 1:
         return "max_send_failures must be >= 1"
     return None
@@ -140,14 +201,20 @@ class CanGatewayNode(Node):
         self.core: GatewayCore | None = None
         self._closing = False
         self._joint_cache: dict[str, float] = {}
+        self._js_trigger = str(self._p("joint_state_trigger"))
+        self.joint_states_published = 0
+        self._sim_time = bool(self._p("use_sim_time"))
         self._pubs = {}
         self._last_levels: dict[str, int] = {}
-        problems = [r for n in PARAMETERS if (r := validate(n, self._p(n))) is not None]
         try:
-            db = _dbc.load_database(self._p("dbc_file") or None)
+            db, db_problem = _dbc.load_database(self._p("dbc_file") or None), None
         except Exception as exc:
-            problems.append(f"cannot load DBC {self._p('dbc_file')!r}: {exc}")
-            db = None
+            db, db_problem = None, f"cannot load DBC {self._p('dbc_file')!r}: {exc}"
+        self._db = db
+        checked = [n for n in PARAMETERS if db is not None or n != "joint_state_trigger"]  # that one needs the DBC
+        problems = [r for n in checked if (r := validate(n, self._p(n), db=db)) is not None]
+        if db_problem:
+            problems.append(db_problem)
         if problems:
             self.diagnostics.set("configuration", ERROR, "; ".join(problems))
             self.get_logger().error(f"can_gateway not started: {'; '.join(problems)}")
@@ -155,7 +222,8 @@ class CanGatewayNode(Node):
             self.diagnostics.set("configuration", OK, "parameters valid")
             self._make_core(db, bus_factory)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._check_timer = self.create_timer(0.1, self._check)
+        # checked on the wall clock: a stalled simulated time must still be reported
+        self._check_timer = self.create_timer(0.1, self._check, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"can_gateway started: {self._p('interface')} {self._p('channel')}"
             f" ({'running' if self.core else 'waiting for a valid configuration'})"
@@ -179,6 +247,7 @@ class CanGatewayNode(Node):
             stale_factor=float(self._p("stale_factor")),
             stale_min_s=float(self._p("stale_timeout_min")),
             em_watchdog_timeout=float(self._p("em_watchdog_timeout")),
+            em_watchdog_wall_timeout=float(self._p("em_watchdog_wall_timeout")),
             source_address=int(self._p("source_address")),
             backoff_initial=float(self._p("reconnect_backoff_initial")),
             backoff_max=float(self._p("reconnect_backoff_max")),
@@ -203,7 +272,14 @@ class CanGatewayNode(Node):
             self._on_setpoint,
             contract.qos_profile(contract.WATERBRAKE_TORQUE_SETPOINT),
         )
-        self.core = GatewayCore(cfg, on_values=self._on_values, bus_factory=bus_factory, db=db, log=self._log)
+        if self._sim_time:  # simulated time for ages, watchdog, schedule; wall clock for the bus and backstop
+            ros_clock = self.get_clock()
+            clock, wall = MonotonicClock(lambda: ros_clock.now().nanoseconds * 1e-9), time.monotonic
+        else:
+            clock, wall = time.monotonic, None
+        self.core = GatewayCore(
+            cfg, on_values=self._on_values, bus_factory=bus_factory, db=db, clock=clock, log=self._log, wall_clock=wall
+        )
         self.core.start()
 
     def _log(self, level: str, text: str) -> None:
@@ -221,13 +297,21 @@ class CanGatewayNode(Node):
         for p in params:
             if p.name == "dbc_file" and p.value != self._p("dbc_file"):
                 return SetParametersResult(successful=False, reason="dbc_file is read at start only")
-            reason = validate(p.name, p.value)
+            if p.name == "use_sim_time" and p.value != self._sim_time:
+                return SetParametersResult(
+                    successful=False, reason="use_sim_time is read at start only (it selects the gateway's clock)"
+                )
+            if p.name == "joint_state_trigger" and self._db is None:
+                return SetParametersResult(successful=False, reason="joint_state_trigger: no DBC loaded")
+            reason = validate(p.name, p.value, db=self._db)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
+        new = {p.name: p.value for p in params}
+        if "joint_state_trigger" in new:
+            self._js_trigger = str(new["joint_state_trigger"])
         core = self.core
         if core is None:
             return SetParametersResult(successful=True)
-        new = {p.name: p.value for p in params}
         if any(n in new for n in _BUS_PARAMS):
             core.supervisor.reconfigure(self._bus_config(core.db, new))
         if "reference_torque" in new:
@@ -241,6 +325,8 @@ class CanGatewayNode(Node):
             )
         if "em_watchdog_timeout" in new:
             core.config.em_watchdog_timeout = float(new["em_watchdog_timeout"])
+        if "em_watchdog_wall_timeout" in new:
+            core.config.em_watchdog_wall_timeout = float(new["em_watchdog_wall_timeout"])
         if "source_address" in new:
             core.config.source_address = int(new["source_address"])
         if "max_send_failures" in new:
@@ -288,7 +374,11 @@ class CanGatewayNode(Node):
             msg.temperature = float(values["T_im"]) - 273.15  # sensor_msgs/Temperature is in degC
             pub.publish(msg)
         if _JOINT_KEYS.intersection(values):
+            # one JointState per trigger frame with the latest fresh value of every joint ("any": per frame)
             self._joint_cache.update({k: v for k, v in values.items() if k in _JOINT_KEYS})
+            trigger = self._js_trigger
+            if trigger != JOINT_STATE_ANY and name != trigger:
+                return
             stale = core.stale()
             pub = self._pubs[contract.JOINT_STATES.name]
             msg = pub.msg_type()
@@ -304,6 +394,7 @@ class CanGatewayNode(Node):
                     msg.effort.append(float(self._joint_cache[eff]) if eff else 0.0)
             if msg.name:
                 pub.publish(msg)
+                self.joint_states_published += 1
 
     # ----------------------------------------------------------------- diagnostics
     def _set(self, component, level, message, **values):
@@ -342,18 +433,42 @@ class CanGatewayNode(Node):
             if math.isinf(age):
                 self._set(f"signal {key}", STALE, f"{key}: never received", timeout_s=timeouts[key])
             elif age > timeouts[key]:
-                self._set(
-                    f"signal {key}", STALE, f"{key}: no valid value for {age:.2f} s", timeout_s=timeouts[key]
-                )
+                self._set(f"signal {key}", STALE, f"{key}: no valid value for {age:.2f} s", timeout_s=timeouts[key])
             else:
                 self._set(f"signal {key}", OK, f"{key}: fresh", age_s=f"{age:.3f}", timeout_s=timeouts[key])
+        stall = core.clock_stall()
+        stalled = self._sim_time and stall > core.config.em_watchdog_wall_timeout
+        if self._sim_time:
+            if stalled:
+                self._set(
+                    "clock",
+                    WARN,
+                    f"simulated time has not moved for {stall:.1f} s (wall)"
+                    + ("" if self.get_clock().now().nanoseconds else ", no /clock yet")
+                    + ": zero EM command on the wall clock",
+                    stall_s=f"{stall:.3f}",
+                )
+            else:
+                self._set("clock", OK, "simulated time (use_sim_time)", stall_s=f"{stall:.3f}")
+        self._set(
+            "joint_states",
+            OK,
+            f"one JointState per {self._js_trigger} frame"
+            if self._js_trigger != JOINT_STATE_ANY
+            else "one JointState per joint frame",
+            published=self.joint_states_published,
+        )
         age = core.command_age("cmd")
         if core.em_watchdog_active():
             self._set(
                 "em_command",
                 WARN,
-                "watchdog: zero command sent (no fresh EM command)"
-                + ("" if math.isinf(age) else f" for {age:.2f} s"),
+                (
+                    "watchdog: zero command sent (simulated time stalled)"
+                    if stalled
+                    else "watchdog: zero command sent (no fresh EM command)"
+                    + ("" if math.isinf(age) else f" for {age:.2f} s")
+                ),
                 tx_zero=core.tx_zero,
             )
         else:

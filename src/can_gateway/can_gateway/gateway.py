@@ -11,6 +11,18 @@
 
 Received quantities are handed to ``on_values(values, name)`` in the Notifier's thread; their age
 is tracked for the stale timeouts ``max(stale_factor * cycle, stale_min_s)``.
+
+Clocks: ``clock`` is the time base of the ages, the stale timeouts, the EM watchdog and the transmit
+schedule (``time.monotonic`` on a real bus; simulated time for SIL, see
+:class:`can_gateway.sim_clock.MonotonicClock`).  With a simulated ``clock`` pass ``wall_clock``
+(``time.monotonic``) too: bus supervision (reconnect back-off) then runs on the wall clock, and
+the EM watchdog gets a wall-clock backstop -- once ``clock`` has not advanced for
+``em_watchdog_wall_timeout`` wall seconds (simulated time stalled, or not started: ROS time 0
+before the first ``/clock``), EM_COMMAND frames go out every EM cycle *of wall time* and carry the
+zero command until ``clock`` moves again.  Simulated time that does not move cannot age a
+command, so a stalled simulation is treated as "no fresh command".  Stale ages stay on ``clock``
+(frozen while it stalls: nothing can age in a frozen simulation); a stall is reported by
+:meth:`GatewayCore.clock_stall`.
 """
 
 from __future__ import annotations
@@ -131,6 +143,9 @@ class GatewayConfig:
         Lower bound of every stale timeout [s].
     em_watchdog_timeout : float
         Age [s] after which an EM command is no longer fresh (zero command sent instead).
+    em_watchdog_wall_timeout : float
+        Only with a ``wall_clock`` (simulated ``clock``): wall seconds without ``clock`` advancing
+        after which the zero command is sent every EM cycle on the wall clock.
     source_address : int
         J1939 source address of the gateway's frames.
     backoff_initial, backoff_max : float
@@ -145,6 +160,7 @@ class GatewayConfig:
     stale_factor: float = 5.0
     stale_min_s: float = 0.1
     em_watchdog_timeout: float = 0.2
+    em_watchdog_wall_timeout: float = 1.0
     source_address: int = DEFAULT_SOURCE_ADDRESS
     backoff_initial: float = 0.1
     backoff_max: float = 5.0
@@ -152,13 +168,24 @@ class GatewayConfig:
 
 
 class _Tx:
-    __slots__ = ("key", "message", "value_sig", "counter_sig", "enable_sig", "period", "next_due", "counter")
+    __slots__ = (
+        "key",
+        "message",
+        "value_sig",
+        "counter_sig",
+        "enable_sig",
+        "period",
+        "next_due",
+        "wall_due",
+        "counter",
+    )
 
     def __init__(self, key, message, value_sig, counter_sig, enable_sig):
         self.key, self.message = key, message
         self.value_sig, self.counter_sig, self.enable_sig = value_sig, counter_sig, enable_sig
         self.period = _dbc.cycle_time_s(message)
         self.next_due = 0.0
+        self.wall_due = -math.inf  # schedule on the wall clock while a simulated clock stalls
         self.counter = 0
 
 
@@ -179,6 +206,10 @@ class GatewayCore:
         Monotonic clock [s] used for ages, the watchdog and the schedule.
     log : callable, optional
         ``log(level, text)``.
+    wall_clock : callable, optional
+        Monotonic wall clock [s] when ``clock`` is simulated time: bus supervision runs on it and
+        the EM watchdog has its stall backstop (see the module docstring).  None: ``clock`` is the
+        wall clock.
     """
 
     def __init__(
@@ -189,12 +220,14 @@ class GatewayCore:
         db=None,
         clock: Callable[[], float] = time.monotonic,
         log: Callable[[str, str], None] | None = None,
+        wall_clock: Callable[[], float] | None = None,
     ):
         self.config = config or GatewayConfig()
         self.db = db if db is not None else _dbc.load_database()
         self.decoder = FrameDecoder(self.db, self.config.reference_torque, self.config.barometric_pressure)
         self._on_values = on_values
         self._clock = clock
+        self._wall = wall_clock
         self._log = log or (lambda level, text: None)
         self.supervisor = BusSupervisor(
             self.config.bus,
@@ -203,7 +236,7 @@ class GatewayCore:
             backoff_initial=self.config.backoff_initial,
             backoff_max=self.config.backoff_max,
             max_send_failures=self.config.max_send_failures,
-            clock=clock,
+            clock=wall_clock or clock,
             log=self._log,
         )
         self.dropped_rx = 0
@@ -221,6 +254,10 @@ class GatewayCore:
             self._tx[key] = _Tx(key, self.db.get_message_by_name(mname), vs, cs, es)
         self._cmd: dict[str, tuple[float, float]] = {}  # key -> (value, time received)
         self._started = 0.0
+        self._last_now = -math.inf  # clock value at the last service; wall time it last advanced
+        self._advanced_wall = 0.0
+        self._stall_s = 0.0
+        self._stalled = False
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
 
@@ -260,15 +297,15 @@ class GatewayCore:
             Service period [s]; well below the shortest cycle time (10 ms).
         """
         now = self._clock()
+        wall = self._wall_now(now)
         self._started = now
+        self._last_now, self._advanced_wall = now, wall
         for tx in self._tx.values():
             tx.next_due = now
-        self.supervisor.start(now)
+        self.supervisor.start(wall)
         if thread:
             self._stop.clear()
-            self._thread = threading.Thread(
-                target=self._run, args=(period_s,), name="can-gateway", daemon=True
-            )
+            self._thread = threading.Thread(target=self._run, args=(period_s,), name="can-gateway", daemon=True)
             self._thread.start()
 
     def _run(self, period_s: float) -> None:
@@ -359,6 +396,11 @@ class GatewayCore:
         self._cmd[key] = (v, now)
         return reason
 
+    def command(self, key: str) -> float | None:
+        """Return the last accepted (clamped) command ``cmd`` [V] or ``M_req`` [N*m], or None."""
+        c = self._cmd.get(key)
+        return None if c is None else c[0]
+
     def command_age(self, key: str, now: float | None = None) -> float:
         """Return the age [s] of the last accepted command (inf if none)."""
         now = self._clock() if now is None else now
@@ -366,8 +408,30 @@ class GatewayCore:
         return math.inf if c is None else now - c[1]
 
     def em_watchdog_active(self, now: float | None = None) -> bool:
-        """Return True while the EM frame carries the zero command (no fresh command)."""
-        return self.command_age("cmd", now) > self.config.em_watchdog_timeout
+        """Return True while the EM frame carries the zero command (no fresh command, or a stalled clock)."""
+        return self._stalled or self.command_age("cmd", now) > self.config.em_watchdog_timeout
+
+    def clock_stall(self) -> float:
+        """Return the wall time [s] since ``clock`` last advanced (0 without a ``wall_clock``).
+
+        Measured at the last :meth:`service`; beyond ``em_watchdog_wall_timeout`` the zero
+        command is sent on the wall clock.
+        """
+        return self._stall_s
+
+    def _wall_now(self, now: float, wall: float | None = None) -> float:
+        if self._wall is None:
+            return now
+        return self._wall() if wall is None else wall
+
+    def _update_stall(self, now: float, wall: float) -> bool:
+        if self._wall is None:
+            return False
+        if now > self._last_now:
+            self._last_now, self._advanced_wall = now, wall
+        self._stall_s = max(wall - self._advanced_wall, 0.0)
+        self._stalled = self._stall_s > self.config.em_watchdog_wall_timeout
+        return self._stalled
 
     def _frame(self, tx: _Tx, now: float):
         raw = {tx.counter_sig: tx.counter}
@@ -388,8 +452,15 @@ class GatewayCore:
             tx.message, {tx.value_sig: value}, self.config.source_address, timestamp=time.time(), raw=raw
         )
 
-    def service(self, now: float | None = None) -> int:
+    def service(self, now: float | None = None, wall: float | None = None) -> int:
         """Supervise the bus and send the command frames that are due.
+
+        Parameters
+        ----------
+        now : float, optional
+            Time of ``clock`` [s] (read from it by default).
+        wall : float, optional
+            Time of ``wall_clock`` [s] (read from it by default; ignored without one).
 
         Returns
         -------
@@ -397,14 +468,23 @@ class GatewayCore:
             Number of frames handed to the bus.
         """
         now = self._clock() if now is None else now
-        self.supervisor.service(now)
+        wall = self._wall_now(now, wall)
+        self.supervisor.service(wall)
+        stalled = self._update_stall(now, wall)
         sent = 0
         for tx in self._tx.values():
-            if now < tx.next_due - 1e-6:  # tolerance: a clock that ticks at the cycle time
-                continue
-            tx.next_due += tx.period
-            if tx.next_due <= now:  # fell behind (stall): no burst, restart the cycle
-                tx.next_due = now + tx.period
+            if stalled and tx.key == "cmd":  # simulated time stalled: zero command on the wall clock
+                if wall < tx.wall_due - 1e-6:
+                    continue
+                tx.wall_due += tx.period
+                if tx.wall_due <= wall:
+                    tx.wall_due = wall + tx.period
+            else:
+                if now < tx.next_due - 1e-6:  # tolerance: a clock that ticks at the cycle time
+                    continue
+                tx.next_due += tx.period
+                if tx.next_due <= now:  # fell behind (stall): no burst, restart the cycle
+                    tx.next_due = now + tx.period
             msg = self._frame(tx, now)
             if msg is not None and self.supervisor.send(msg):
                 sent += 1
