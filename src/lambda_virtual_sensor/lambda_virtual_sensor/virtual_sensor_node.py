@@ -14,6 +14,19 @@ Subscribes ``JOINT_STATES`` (joints ``engine``: velocity N_e [rad/s], effort T_e
   into a fresh node reproduces the live trace value for value.  A sample whose pressure or
   temperature does not come (topic missing) is computed with what has arrived once a joint sample
   ``stale_timeout_s`` newer exists or ``max_pending`` samples wait (without T_im: cooler model).
+
+  Several joint samples per cycle (a source that publishes per CAN frame, e.g. the gateway with
+  ``joint_state_trigger: any``): a joint sample stamped less than ``min_sample_interval_s`` after
+  the first stamp of the previous sample (or at the same stamp, whatever that interval) belongs
+  to that sample's cycle.  While that sample is pending it is merged into it (latest value of
+  each joint wins; the sample keeps its first stamp); once the sample has been estimated it is
+  dropped.  Either way one estimate per cycle, never an out-of-order estimator call, and the
+  counts are in the ``joint_samples`` diagnostic (values ``merged``, ``dropped``).
+  Determinism: with one joint sample per cycle (the plant simulator; the gateway's default
+  ``joint_state_trigger: EEC1``) the outputs depend only on the stamped inputs.  Whether a later
+  sample of a cycle is merged or dropped depends on whether it arrives before the pressure
+  sample that completes the cycle (arrival order across topics); a replay in the recorded order
+  reproduces it, and ``dropped`` > 0 says that it happened.
 * ``timer``: every ``1 / publish_rate_hz`` (node clock) the newest inputs are used (the outputs
   then depend on message arrival against the timer phase).
 
@@ -57,6 +70,12 @@ class VirtualSensorNode(Node):
         Estimator and publication rate of the ``timer`` trigger; diagnostics rate (1-1000 Hz).
     max_pending : int
         Joint-state samples kept waiting for their pressure sample (``sample`` trigger, 1-10000).
+    min_sample_interval_s : float
+        ``sample`` trigger: joint samples stamped closer than this to the previous sample's stamp
+        belong to its cycle (merged or dropped, see the module docstring), 0-1 s.  Default 2.5 ms:
+        a quarter of the 10 ms test-bed/controller period (0.25 / the default ``publish_rate_hz``),
+        well above the spread of one CAN burst (an 8-byte J1939 frame takes ~0.5 ms at 250 kbit/s)
+        and well below the fastest joint-state rate in the graph (100 Hz).
     stale_timeout_s : float
         Largest accepted input age (0.005-10 s).
     parameter_file : str
@@ -66,6 +85,16 @@ class VirtualSensorNode(Node):
     g_p, omega_f, gamma, P0, P_min, eta_v_min, eta_v_max, eta_v0, tau_derivative, tau_fuel,
     J_w, m_f_min, lambda_max, tau_ntc : float
         :class:`lambda_virtual_sensor.config.EstimatorConfig`.
+
+    Attributes
+    ----------
+    published : int
+        Estimates published.
+    received : dict of str to int
+        Messages handled per input topic name (joint states, pressure, temperature), counted once
+        the callback is done (any estimate it made is published).
+    joint_samples : dict of str to int
+        ``received`` (accepted joint samples), ``merged`` and ``dropped`` (``sample`` trigger).
     """
 
     def __init__(self, **kwargs):
@@ -73,6 +102,7 @@ class VirtualSensorNode(Node):
         self.declare_parameter("estimator", "four_input")
         self.declare_parameter("trigger", "sample")
         self.declare_parameter("max_pending", 50)
+        self.declare_parameter("min_sample_interval_s", 0.0025)
         self.declare_parameter("publish_rate_hz", 100.0)
         self.declare_parameter("stale_timeout_s", 0.2)
         self.declare_parameter("parameter_file", "")
@@ -97,8 +127,14 @@ class VirtualSensorNode(Node):
         self._fault: str = ""  # input fault latched until the next good message of that topic
         self._faults: dict[str, str] = {}
         # sample trigger: joint samples waiting (stamp, values) and pressure/temperature histories
-        self._pending: list[tuple[float, dict[str, float]]] = []
+        # (a pending entry is [first stamp, values]: later samples of its cycle merge into the values)
+        self._pending: list[list] = []
+        self._last_cycle_t: float | None = None  # first stamp of the newest joint sample (pending or estimated)
         self._hist: dict[str, list[tuple[float, float]]] = {"p_im": [], "T_im": []}
+        self.received = {
+            t.name: 0 for t in (contract.JOINT_STATES, contract.INTAKE_PRESSURE, contract.INTAKE_TEMPERATURE)
+        }
+        self.joint_samples = {"received": 0, "merged": 0, "dropped": 0}
         self.create_subscription(
             contract.msg_class(contract.JOINT_STATES),
             contract.JOINT_STATES.name,
@@ -172,6 +208,8 @@ class VirtualSensorNode(Node):
                 reasons.append(f"trigger: value {v!r} not in {TRIGGERS}")
             elif name == "max_pending" and not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 10000):
                 reasons.append(f"max_pending: value {v!r} outside [1, 10000]")
+            elif name == "min_sample_interval_s" and not (_is_num(v) and 0.0 <= v <= 1.0):
+                reasons.append(f"min_sample_interval_s: value {v!r} outside [0, 1] s")
             elif name == "publish_rate_hz" and not (_is_num(v) and 1.0 <= v <= 1000.0):
                 reasons.append(f"publish_rate_hz: value {v!r} outside [1, 1000] Hz")
             elif name == "stale_timeout_s" and not (_is_num(v) and 0.005 <= v <= 10.0):
@@ -199,6 +237,9 @@ class VirtualSensorNode(Node):
             return SetParametersResult(successful=False, reason="; ".join(reasons))
         if "publish_rate_hz" in changes:
             self._make_timer(float(changes["publish_rate_hz"]))
+        if "trigger" in changes:  # samples pending for the old trigger are not estimated
+            self._pending.clear()
+            self._last_cycle_t = None
         if any(k in changes for k in ("estimator", "parameter_file", *RANGES)):
             self._build(changes)
         return SetParametersResult(successful=True)
@@ -233,6 +274,12 @@ class VirtualSensorNode(Node):
         return t
 
     def _on_joints(self, msg) -> None:
+        try:
+            self._joints(msg)
+        finally:  # counted once handled (estimates included): lock-step tests wait on it
+            self.received[contract.JOINT_STATES.name] += 1
+
+    def _joints(self, msg) -> None:
         topic = contract.JOINT_STATES.name
         try:
             names = list(msg.name)
@@ -251,20 +298,29 @@ class VirtualSensorNode(Node):
         except Exception as exc:  # malformed message: never crash
             self._faults[topic] = f"malformed {topic}: {exc}"
             return
-        if t is not None and self._sample_mode():
-            self._pending.append((t, found))
+        if t is None:
+            return
+        self.joint_samples["received"] += 1
+        if self._sample_mode():
+            self._add_joint_sample(t, found)
             self._process_pending()
 
     def _on_pressure(self, msg) -> None:
-        self._store(contract.INTAKE_PRESSURE.name, {"p_im": float(msg.fluid_pressure)}, msg.header.stamp)
-        if self._sample_mode():
-            self._process_pending()
+        try:
+            self._store(contract.INTAKE_PRESSURE.name, {"p_im": float(msg.fluid_pressure)}, msg.header.stamp)
+            if self._sample_mode():
+                self._process_pending()
+        finally:
+            self.received[contract.INTAKE_PRESSURE.name] += 1
 
     def _on_temperature(self, msg) -> None:
-        T_im = float(msg.temperature) + _KELVIN
-        self._store(contract.INTAKE_TEMPERATURE.name, {"T_im": T_im}, msg.header.stamp)
-        if self._sample_mode():
-            self._process_pending()
+        try:
+            T_im = float(msg.temperature) + _KELVIN
+            self._store(contract.INTAKE_TEMPERATURE.name, {"T_im": T_im}, msg.header.stamp)
+            if self._sample_mode():
+                self._process_pending()
+        finally:
+            self.received[contract.INTAKE_TEMPERATURE.name] += 1
 
     # ------------------------------------------------------------------ sample trigger
     def _sample_mode(self) -> bool:
@@ -276,6 +332,20 @@ class VirtualSensorNode(Node):
         if names and self.get_parameter("use_T_im").value:
             names.append("T_im")
         return tuple(names)
+
+    def _add_joint_sample(self, t: float, joint: dict[str, float]) -> None:
+        """Queue a joint sample, or merge it into (drop it after) the sample of its cycle."""
+        last = self._last_cycle_t
+        interval = float(self.get_parameter("min_sample_interval_s").value)
+        if last is not None and (t <= last or t - last < interval):  # the same cycle as the previous sample
+            if self._pending and self._pending[-1][0] == last:
+                self._pending[-1][1].update(joint)  # still pending: the latest values win
+                self.joint_samples["merged"] += 1
+            else:
+                self.joint_samples["dropped"] += 1  # its cycle was estimated already
+            return
+        self._pending.append([t, dict(joint)])
+        self._last_cycle_t = t
 
     def _at(self, name: str, t: float) -> tuple[float, float] | None:
         """Latest ``(stamp, value)`` of ``name`` stamped not after ``t``."""
@@ -369,7 +439,19 @@ class VirtualSensorNode(Node):
             return ("N_e", "N_tc")
         return ("N_e", "N_tc", "p_im", "T_e")
 
+    def _report_samples(self) -> None:
+        js = self.joint_samples
+        self.diagnostics.set(
+            "joint_samples",
+            OK,
+            f"{js['received']} joint samples, {js['merged']} merged into the sample of their cycle, "
+            f"{js['dropped']} dropped (their cycle was estimated already)",
+            min_sample_interval_s=self.get_parameter("min_sample_interval_s").value,
+            **js,
+        )
+
     def _on_timer(self) -> None:
+        self._report_samples()
         if self._sample_mode():
             self._check_silence()  # the sample trigger computes on input; the timer only reports
             return
