@@ -7,10 +7,9 @@ virtual_sensor:
   ros__parameters:
     estimator: four_input
     publish_rate_hz: 100.0
-    # the gateway publishes one JointState per CAN frame (EEC1, TC, EM feedback) with the same
-    # stamp; the 'sample' trigger expects one complete sample per stamp, so the bench runs on the
-    # timer trigger (the SIL-over-CAN test does the same)
-    trigger: timer
+    # one estimate per gateway JointState (one per EEC1 frame, 20 ms), at its stamp: replayable from
+    # the bag; each waits for the next intake-pressure sample (IC1, 50 ms)
+    trigger: sample
 mu_controller:
   ros__parameters:
     autostart: false            # activate through the lifecycle services at the bench
