@@ -2,7 +2,7 @@
 
 ::
 
-    identify BAG --input TOPIC[:FIELD] --output TOPIC[:FIELD] --poles N --zeros M [options]
+    identify BAG [--input TOPIC[:FIELD]] --output TOPIC[:FIELD] --poles N --zeros M [options]
 
 reads the two signals from a rosbag2 bag (MCAP or SQLite3, via rosbags), puts them on one
 time base (the input held, the output interpolated), preprocesses them (means removed by
@@ -23,6 +23,17 @@ recorded speed (``velocity[engine]``) into the acceleration dN_e/dt.  ``--start-
 limit the record to a window (seconds after its first sample), e.g. the PRBS part of an
 identification run without the 0 V tail after the sequence.
 
+Input and time base.  ``--input auto`` (the default) takes the EM command the plant simulator
+applied (:data:`APPLIED_COMMAND_SIGNAL`, ``/sim/em/command_applied``, stamped with the simulated
+time at which it took effect) when the bag holds it, else the command as published
+(:data:`COMMAND_SIGNAL`, ``/testbed/em/command``, logged when the recorder received it: the plant
+uses it up to one of its periods later, which moves the fitted zero of Eq. 3.48).  ``--time auto``
+(the default) uses the messages' header stamps when both signals carry one (the applied command
+with the joint states), else the recorder's log time.  With header stamps the time base starts at
+an input sample, so the held input switches where the plant's did.  ``model.yaml`` records the
+signals and the time base used (``input``/``output``: ``signal``, ``time``; ``input.chosen``:
+``auto`` or ``argument``).
+
 Exit status: 0 on success, 1 if the data do not give a model (reason printed), 2 on
 usage errors.
 """
@@ -37,14 +48,79 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from lambda_experiments.series import read_series
+from lambda_common import contract
+from lambda_experiments import bag_reader
+from lambda_experiments.series import parse_signal, read_series
 from lambda_model.identification import IdentificationError, save_identified_tf
 from lambda_model.identification import preprocess as pp
 from lambda_model.identification import report as rp
 from lambda_model.identification.acceleration import identify_acceleration_model, segment_load_steps
 from lambda_model.identification.validation import fit_and_validate
 
-__all__ = ["bag_sha256", "build_parser", "main", "run"]
+__all__ = [
+    "APPLIED_COMMAND_SIGNAL",
+    "COMMAND_SIGNAL",
+    "bag_sha256",
+    "build_parser",
+    "default_input",
+    "main",
+    "run",
+    "sample_time",
+]
+
+#: The EM command the plant simulator applied, stamped with the simulated time it took effect [V].
+APPLIED_COMMAND_SIGNAL = f"{contract.SIM_EM_COMMAND_APPLIED.name}:effort[{contract.JOINT_ELECTRIC_MOTOR}]"
+#: The EM command as published (no stamp: its log time is when the recorder received it) [V].
+COMMAND_SIGNAL = contract.EM_COMMAND.name
+
+
+def _bag_topics(bag: Path) -> dict[str, tuple[str, bool]]:
+    """Topics of a bag holding messages: ``{topic: (msgtype, has_header)}``."""
+    out = {}
+    with bag_reader.open_bags(bag) as reader:
+        for conn in reader.connections:
+            if getattr(conn, "msgcount", 1) <= 0:
+                continue
+            fields = reader.typestore.fielddefs.get(conn.msgtype, ((), ()))[1]
+            out[conn.topic] = (conn.msgtype, any(name == "header" for name, _ in fields))
+    return out
+
+
+def default_input(bag: Path) -> str:
+    """Return the input signal ``--input auto`` takes from a bag.
+
+    Parameters
+    ----------
+    bag : Path
+        Bag directory.
+
+    Returns
+    -------
+    str
+        :data:`APPLIED_COMMAND_SIGNAL` if the bag holds the plant's applied command, else
+        :data:`COMMAND_SIGNAL`.
+    """
+    return APPLIED_COMMAND_SIGNAL if contract.SIM_EM_COMMAND_APPLIED.name in _bag_topics(bag) else COMMAND_SIGNAL
+
+
+def sample_time(bag: Path, signals) -> str:
+    """Return the time base ``--time auto`` takes: ``header`` if every signal's messages carry a header.
+
+    Parameters
+    ----------
+    bag : Path
+        Bag directory.
+    signals : sequence of str
+        ``TOPIC[:FIELD]`` specifications.
+
+    Returns
+    -------
+    str
+        ``"header"`` or ``"log"`` (also when a topic is missing: reading it reports that).
+    """
+    topics = _bag_topics(bag)
+    found = [topics.get(parse_signal(s).topic) for s in signals]
+    return "header" if all(f is not None and f[1] for f in found) else "log"
 
 
 def bag_sha256(bag: Path) -> str:
@@ -80,13 +156,23 @@ def build_parser() -> argparse.ArgumentParser:
     """
     p = argparse.ArgumentParser(prog="identify", description=__doc__.split("\n\n")[0])
     p.add_argument("bag", type=Path, help="rosbag2 directory")
-    p.add_argument("--input", required=True, help="input signal TOPIC[:FIELD], e.g. /testbed/em/command")
+    p.add_argument(
+        "--input",
+        default="auto",
+        help=f"input signal TOPIC[:FIELD]; auto (default): {APPLIED_COMMAND_SIGNAL} if in the bag, "
+        f"else {COMMAND_SIGNAL}",
+    )
     p.add_argument("--output", required=True, help="output signal, e.g. /testbed/joint_states:effort[electric_motor]")
     p.add_argument("--poles", type=int, required=True, help="number of poles")
     p.add_argument("--zeros", type=int, required=True, help="number of zeros")
     p.add_argument("--out", type=Path, default=None, help="output directory (default BAG-identify next to the bag)")
     p.add_argument("--dt", type=float, default=None, help="sample period [s] (default: median output interval)")
-    p.add_argument("--time", choices=("log", "header"), default="log", help="sample time stamps")
+    p.add_argument(
+        "--time",
+        choices=("auto", "log", "header"),
+        default="auto",
+        help="sample time stamps; auto (default): header if both signals carry one, else log",
+    )
     p.add_argument("--start-s", type=float, default=None, help="start of the window used [s after the first sample]")
     p.add_argument("--end-s", type=float, default=None, help="end of the window used [s after the first sample]")
     p.add_argument("--delay", default="0", help="input delay [s] or 'estimate'")
@@ -123,6 +209,11 @@ def _signals(args):
         raise IdentificationError("cannot infer a sample period; pass --dt")
     lo = max(tu[0], ty[0]) if args.start_s is None else max(args.start_s, tu[0], ty[0])
     hi = min(tu[-1], ty[-1]) if args.end_s is None else min(args.end_s, tu[-1], ty[-1])
+    if args.time == "header":
+        # start at an input stamp (within a period): the held input then switches where the plant's did
+        j = int(np.searchsorted(tu, lo - 1e-6 * dt))
+        if j < len(tu) and tu[j] - lo < dt:
+            lo = float(tu[j])
     if hi - lo < 2 * dt:
         raise IdentificationError(f"the window [{lo:g}, {hi:g}] s holds fewer than two samples")
     t, d = pp.resample({"u": (tu, s_u.y), "y": (ty, s_y.y)}, dt, hold={"u"}, t_start=lo, t_end=hi)
@@ -178,8 +269,8 @@ def _tf_run(args, t, u_raw, y_raw, u, y, dt, prep, out: Path, hashes: dict) -> d
     save_identified_tf(
         out / "model.yaml",
         model,
-        input={"signal": args.input},
-        output={"signal": args.output},
+        input={"signal": args.input, "chosen": args.input_chosen, "time": args.time},
+        output={"signal": args.output, "time": args.time},
         preprocessing=prep,
         validation=val,
         data={
@@ -210,7 +301,7 @@ def _tf_run(args, t, u_raw, y_raw, u, y, dt, prep, out: Path, hashes: dict) -> d
             (
                 "Data",
                 f"Bag `{args.bag}` (SHA-256 `{hashes['bag_sha256']}`), {len(u)} samples at dt = {dt:g} s; "
-                f"preprocessing: {prep}.",
+                f"input `{args.input}` ({args.input_chosen}), time base: {args.time} stamps; preprocessing: {prep}.",
                 [imgs["data"]],
             ),
             (
@@ -239,7 +330,13 @@ def _tf_run(args, t, u_raw, y_raw, u, y, dt, prep, out: Path, hashes: dict) -> d
             ),
         ],
     )
-    return {"model": str(out / "model.yaml"), "fit_percent": rep.fit_percent, "passed": rep.residuals.passed}
+    return {
+        "model": str(out / "model.yaml"),
+        "input": args.input,
+        "time": args.time,
+        "fit_percent": rep.fit_percent,
+        "passed": rep.residuals.passed,
+    }
 
 
 def _steps_run(args, t, u, y, dt, prep, out: Path, hashes: dict) -> dict:
@@ -259,8 +356,8 @@ def _steps_run(args, t, u, y, dt, prep, out: Path, hashes: dict) -> dict:
     doc = {
         "kind": "lambda_model/acceleration_model",
         "version": 1,
-        "input": {"signal": args.input},
-        "output": {"signal": args.output, "differentiated": bool(args.differentiate_output)},
+        "input": {"signal": args.input, "chosen": args.input_chosen, "time": args.time},
+        "output": {"signal": args.output, "differentiated": bool(args.differentiate_output), "time": args.time},
         "family": [
             {"step_Nm": float(s), "num": g.num.tolist(), "den": g.den.tolist(), "delay_s": g.delay_s}
             for s, g in zip(model.step_Nm, model.family, strict=True)
@@ -316,6 +413,11 @@ def run(argv=None) -> dict:
     if not args.bag.exists():
         raise FileNotFoundError(f"no bag at {args.bag}")
     out = args.out or args.bag.parent / f"{args.bag.name}-identify"
+    args.input_chosen = "auto" if args.input.strip() == "auto" else "argument"
+    if args.input_chosen == "auto":
+        args.input = default_input(args.bag)
+    if args.time == "auto":
+        args.time = sample_time(args.bag, [args.input, args.output])
     t, u_raw, y_raw, dt = _signals(args)
     u, y, prep = _preprocess(args, u_raw, y_raw, dt)
     hashes = {
