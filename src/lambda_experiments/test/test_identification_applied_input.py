@@ -7,7 +7,9 @@ after the plant's tick (30 % here) -- and publishes what it applied (``/sim/em/c
 stamped with the step's start) and the EM torque of Eq. 3.48 (``/testbed/joint_states``, stamped
 with the sample time).  From the applied command and the header stamps the estimate meets the
 issue's 2 % on the poles, the zero and the DC gain; the command as logged (the earlier default)
-leads the plant's input by 1-2 periods, which moves the zero by several per cent.
+leads the plant's input by 1-2 periods, which moves the zero by 10-30 %.  At this SNR (~30 dB,
+1 min of fit data) the zero is noise-limited: 0.3-2.1 % over the noise seeds 1-6 (1.6 % with the
+seed used here), the poles and DC gain within 0.5 %.
 """
 
 import control

@@ -1,22 +1,24 @@
 """End to end (issue 10): a recorded identification run -> ``identify`` -> a model the plant uses for Eq. 3.48.
 
 The identification experiment runs as a graph of processes (recorder, water-brake bridge holding
-300 N*m, plant simulator, PRBS source; no controller) on accelerated simulated time, the runner
+600 N*m, plant simulator, PRBS source; no controller) on accelerated simulated time, the runner
 identifies EM command -> EM torque (3 poles, 1 zero) from the bag, and the model is loaded into a
 :class:`lambda_model.plant.HybridPlant` through ``em.model_file`` of a parameter file.
 
-Accuracy through the ROS graph: the PRBS reaches the plant up to a plant tick (10 ms simulated)
-after the time the recorder logs for it, at random (more often the faster the simulated time
-runs); with the EM's zero at -4.94 rad/s (phase lead of a 0.2 s time constant) that jitter, not
-the estimator nor the measurement noise (sigma 2 N*m, SNR ~ 30 dB on the EM torque), limits what
-the bag gives.  Measured here (rate 2.5, three 18.9 s periods): DC gain 0.1 %, poles 4 %, zero 10 %,
-held-out fit 92 %; the residual whiteness test fails on that jitter.  At rate 5-20 the zero drifts
-to 15-35 % and the DC gain to 2-10 %.  The 2 % of the issue are met by the same estimator on the
-plant's own G_elm with noise (lambda_model/test/test_identification_*).  The tolerances below
-are the figures measured here with margin; the run prints the achieved values.  When the machine
-starves the graph (recorded command gaps > 0.3 s, seen at load average > 4 on 2 cores: the fit
-then drifts by 10-300 %), only the pipeline is checked (stable 3-pole/1-zero model, DC gain within
-20 %, the plant runs it at its DC gain), and the test says so.
+Input: the PRBS reaches the plant up to a plant tick (10 ms simulated) after the time the recorder
+logs for it, at random; with the EM's zero at -4.94 rad/s (phase lead of a 0.2 s time constant)
+that jitter moved the fitted zero by 3-12 % (poles 2-6 %) when the logged ``/testbed/em/command``
+was the input.  The plant now publishes the command it applied, stamped with the simulated time it
+took effect (``/sim/em/command_applied``); identified from it with header stamps, the recorded
+torque is the zero-order-hold response of Eq. 3.48 to the input up to the measurement noise
+(sigma 2 N*m), in any timing of the graph.  What remains is the noise: the PRBS is +/-0.1 V about
+0.1 V (0 ... 360 N*m of EM torque, the engine carrying 230 ... 600 N*m) over three 18.9 s periods at
+rate 2.5.  An offline Monte Carlo of this design (input timing and noise, 130 seeds) gives poles
+within 0.4 % (median) / 1.2 % (largest), zero 1 % / 4.1 %, DC gain 0.1 % / 0.4 %; the tolerances
+below are those largest values with margin, and the run prints what it achieved.  They are asserted
+whenever the recorder kept every applied-command and joint-state sample of the window (header
+stamps every 10 ms); if it lost samples, only the pipeline is checked (stable 3-pole/1-zero model,
+DC gain within 20 %, the plant runs it at its DC gain), and the test says so.
 """
 
 import json
@@ -27,26 +29,30 @@ import pytest
 import yaml
 
 from lambda_experiments.experiment import load_experiment
+from lambda_experiments.identify_cli import APPLIED_COMMAND_SIGNAL
 from lambda_experiments.runner import graph_nodes, run_experiment
 from lambda_model.parameters import default_parameter_file, load_parameters
 from lambda_model.plant import HybridPlant
 
 EQ_3_48 = ([1485.7, 7345.2], [1.0, 3.1475, 6.6877, 3.0062])
 SETTLE_S = 5.0
-PRBS = {"register_length": 6, "clock_period_s": 0.3, "amplitude_V": 0.04, "offset_V": 0.04, "seed": 1}
+PRBS = {"register_length": 6, "clock_period_s": 0.3, "amplitude_V": 0.1, "offset_V": 0.1, "seed": 1}
 PERIOD_S = (2**6 - 1) * 0.3  # 18.9 s
+BRAKE_NM = 600.0  # the engine carries the brake minus up to ~360 N*m of EM torque
+OUTPUT = "/testbed/joint_states:effort[electric_motor]"
 
 
 def _ident_file(tmp_path):
     doc = {
         "name": "ident_e2e",
         "speed_rpm": 1600.0,
-        "brake_setpoint_Nm": 300.0,
+        "brake_setpoint_Nm": BRAKE_NM,
         "controller_active": False,
         "settle_s": SETTLE_S,
         "prbs": PRBS,
         "duration_s": 3 * PERIOD_S,  # 1.5 periods to fit, 1.5 to validate
-        "record_topics": ["/testbed/em/command", "/testbed/joint_states", "/diagnostics"],
+        "record_topics": ["/testbed/em/command", "/sim/em/command_applied", "/testbed/joint_states", "/diagnostics"],
+        "identify": {"input": APPLIED_COMMAND_SIGNAL},  # the command as the plant applied it
         "plant": {"seed": 3, "noise": True},
         "time": {"accelerated": True, "rate": 2.5},
         "graph": "processes",
@@ -69,16 +75,27 @@ def _match(est, ref):
     return errs
 
 
-def _largest_command_gap(bag, argv) -> float:
-    """Largest interval between recorded EM commands inside the identify window [s]."""
+def _lost_samples(bag, argv) -> int:
+    """Applied-command and joint-state samples missing in the identify window (10 ms header stamps)."""
     from lambda_experiments.series import read_series
 
     lo, hi = float(argv[argv.index("--start-s") + 1]), float(argv[argv.index("--end-s") + 1])
-    s = read_series(bag, ["/testbed/em/command", "/testbed/joint_states:effort[electric_motor]"])
-    u, y = s["/testbed/em/command"], s["/testbed/joint_states:effort[electric_motor]"]
-    t = (u.t_ns - min(u.t_ns[0], y.t_ns[0])) * 1e-9
-    t = t[(t >= lo) & (t <= hi)]
-    return float(np.max(np.diff(t)))
+    s = read_series(bag, [APPLIED_COMMAND_SIGNAL, OUTPUT], time="header")
+    t0 = min(v.t_ns[0] for v in s.values())
+    lost = 0
+    for v in s.values():
+        t = (v.t_ns - t0) * 1e-9
+        t = t[(t >= lo - 0.02) & (t <= hi + 0.02)]
+        lost += int(np.sum(np.round(np.diff(t) / 0.01) - 1))
+    return lost
+
+
+def _largest_command_gap(bag) -> float:
+    """Largest interval between the logged EM commands [s]: how much the graph was starved of CPU."""
+    from lambda_experiments.series import read_series
+
+    t = read_series(bag, ["/testbed/em/command"])["/testbed/em/command"].t_ns * 1e-9
+    return float(np.max(np.diff(t[t > 0])))
 
 
 def _em_step(params, cmd_V=0.041, t_end=15.0):
@@ -106,7 +123,7 @@ def test_identification_file_schema_and_graph(tmp_path):
     names = [n.executable for n in graph_nodes(exp, tmp_path / "bag")]
     assert names == ["recorder", "waterbrake_bridge", "plant_sim", "prbs_source"]
     plant = graph_nodes(exp, tmp_path / "bag")[2].parameters
-    assert plant["initial_cmd_v"] == PRBS["offset_V"] and plant["initial_torque_nm"] == 300.0
+    assert plant["initial_cmd_v"] == PRBS["offset_V"] and plant["initial_torque_nm"] == BRAKE_NM
     shipped = load_experiment("identification_em_prbs.yaml")
     assert shipped.identification.poles == 3 and shipped.identification.zeros == 1
     bad = yaml.safe_load(_ident_file(tmp_path).read_text())
@@ -125,7 +142,8 @@ def test_recorded_run_identifies_g_elm_and_drives_the_plant(tmp_path):
     assert model_file.is_file() and (out / "identify" / "report.md").is_file()
     assert (out / "bag").is_dir() and (out / "brake_profile.yaml").is_file()
     doc = yaml.safe_load(model_file.read_text())
-    assert doc["data"]["bag_sha256"] and doc["input"]["signal"] == "/testbed/em/command"
+    assert doc["data"]["bag_sha256"]
+    assert doc["input"] == {"signal": APPLIED_COMMAND_SIGNAL, "chosen": "argument", "time": "header"}
 
     # -- the identified model against Eq. 3.48
     poles = [complex(*p) for p in summary["poles"]]
@@ -139,16 +157,19 @@ def test_recorded_run_identifies_g_elm_and_drives_the_plant(tmp_path):
         f"validation fit {summary['fit_percent']:.2f} %, residual tests passed: {summary['residual_tests_passed']}"
     )
     assert all(p.real < 0 for p in poles) and len(poles) == 3 and len(zeros) == 1
-    gap = _largest_command_gap(out / "bag", summary["identify_argv"])
-    print(f"largest gap of the recorded command in the window: {gap:.3f} s (sample period 0.01 s)")
-    clean = gap <= 0.3  # a starved graph (CPU overload) applies the PRBS late: accuracy is then not asked
+    lost = _lost_samples(out / "bag", summary["identify_argv"])
+    print(
+        f"samples lost by the recorder in the window: {lost}; largest gap of the logged command "
+        f"{_largest_command_gap(out / 'bag'):.3f} s (published every 0.01 s: CPU starvation does not bias the fit)"
+    )
+    clean = lost == 0
     if not clean:
-        print("the graph was starved of CPU (command gaps): accuracy checks relaxed to the pipeline's")
-    assert e_k < (0.02 if clean else 0.2)  # 2 %: also what 0.041 V -> 100 N*m +/- 2 % below needs
+        print("the recorder lost samples: accuracy checks relaxed to the pipeline's")
+    assert e_k < (0.01 if clean else 0.2)  # Monte Carlo: largest 0.4 %
     if clean:
-        assert max(e_p) < 0.15
-        assert e_z[0] < 0.4
-        assert summary["fit_percent"] > 85.0  # held-out half, noise sigma 2 N*m
+        assert max(e_p) < 0.02  # the issue's 2 % (Monte Carlo: largest 1.2 %)
+        assert e_z[0] < 0.05  # Monte Carlo: median 1 %, largest 4.1 % (noise-limited)
+        assert summary["fit_percent"] > 94.0  # held-out half, noise sigma 2 N*m
 
     # -- the plant with the identified model in place of Eq. 3.48 (through its parameter file)
     pdoc = yaml.safe_load(default_parameter_file().read_text())
@@ -162,12 +183,12 @@ def test_recorded_run_identifies_g_elm_and_drives_the_plant(tmp_path):
     _, m_ref = _em_step(load_parameters())
     # Sec. 5.7: 0.041 V -> 100 N*m; the identified model's final value is its DC gain times 0.041 V
     assert m_id[-1] == pytest.approx(0.041 * summary["dc_gain"], rel=1e-3)
-    assert m_id[-1] == pytest.approx(100.0, rel=0.02 if clean else 0.2)
+    assert m_id[-1] == pytest.approx(100.0, rel=0.01 if clean else 0.2)
     assert m_ref[-1] == pytest.approx(100.0, rel=0.02)
     dev = np.max(np.abs(m_id - m_ref)) / m_ref[-1]
     rise = [t[np.argmax(m >= 0.9 * m[-1])] for m in (m_id, m_ref)]
     print(f"step 0 -> 0.041 V: final {m_id[-1]:.2f} vs {m_ref[-1]:.2f} N*m, largest deviation {dev:.3%} of the final")
     print(f"value, 90 % rise time {rise[0]:.2f} s vs {rise[1]:.2f} s (Eq. 3.48)")
     if clean:
-        assert dev < 0.08
-        assert math.isclose(rise[0], rise[1], rel_tol=0.15)
+        assert dev < 0.01  # Monte Carlo: largest 0.4 %
+        assert math.isclose(rise[0], rise[1], rel_tol=0.03)  # one 0.05 s sample is 1.2 %
