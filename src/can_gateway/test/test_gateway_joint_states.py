@@ -242,8 +242,10 @@ def test_gateway_on_sim_time_follows_the_ros_clock(ros):
         _check_joints(rig.js[-1][1], engine_of=2, tc_of=0)
         assert ros.wait_for(lambda: gw.diagnostics.get("signal N_em")[0] == STALE, 2.0)
         assert gw.diagnostics.get("signal N_tc")[0] == OK
+        spy.clear()
         _publish_clock(ros, clock_pub, gw, 100.3)
         assert ros.wait_for(lambda: gw.diagnostics.get("signal N_tc")[0] == STALE, 2.0)
+        assert ros.wait_for(lambda: len(spy.poll()) >= 1, 5.0)  # this tick's EM frame is out
 
         # EM command and transmit schedule in simulated time: a command received at 100.3 s is forwarded
         # while it is younger than em_watchdog_timeout (0.2 s) of simulated time; frames go out only when

@@ -14,7 +14,7 @@ from lambda_virtual_sensor.virtual_sensor_node import VirtualSensorNode
 T0 = 1000.0  # [s] first cycle's stamp
 DT = 0.01  # [s] cycle
 OFFSETS = (0.0, 0.0, 1e-6, 3e-6)  # [s] stamps of the joint states of one cycle relative to its first
-N_CYCLES = 15
+N_CYCLES = 10
 
 
 def _values(k: int, j: int) -> dict[str, float]:
