@@ -25,7 +25,7 @@ lock-step period can take longer than 1 s of wall time on a loaded machine.
 Expected deviation sources between the two traces: CAN quantisation (p_im 2 kPa, T_e 0.125 % of
 T_ref = 2.3 N*m, N_tc 4 rpm, EM command 10 uV) and the frames' cycle times (IC1/TC 50 ms, EEC1 20 ms:
 the estimator runs at the EEC1 rate with p_im and N_tc held for up to 5 periods, and a joint sample
-waits for the next intake-pressure sample, up to 30 ms).  The figures printed: RMS difference of
+waits for the next intake-pressure sample: 0-40 ms, 20 ms on average).  The figures printed: RMS difference of
 lambda_cyl relative to its mean over the whole run and over the 5 s after the step, and the minima.
 """
 
