@@ -11,7 +11,9 @@ estimator (several power-balance filter constants, 4.30):
 
 * compute time per sample [us] (median and 99th percentile),
 * lag of the estimate behind the in-cylinder lambda [ms] (shift minimising the squared
-  difference of the step responses), and the noise (std of the error over the settled parts).
+  difference of the step responses), and the noise (std of the error over the settled parts),
+* the excursion above its final value on the last step, 500 -> 300 N*m (the ECU's fuel cut), in
+  % of the physical probe's spike; the N_tc-only estimator with and without its fuel-cut bridge.
 """
 
 from __future__ import annotations
@@ -78,6 +80,15 @@ def noise(est, truth):
     )
 
 
+def excursion(est, sensor):
+    """Excursion above the final value on the last step in % of the probe's spike there."""
+    n = int(HOLD / DT)
+    seg = slice((len(STEPS) - 1) * n, len(STEPS) * n)
+    fin = slice(len(STEPS) * n - int(1.0 / DT), len(STEPS) * n)
+    spike = sensor[seg].max() - sensor[fin].mean()
+    return 100.0 * (est[seg].max() - est[fin].mean()) / spike
+
+
 def main():
     p = load_parameters()
     rows = record(p)
@@ -87,21 +98,25 @@ def main():
         f"plant: {len(rows)} samples at {1 / DT:.0f} Hz; physical probe lag per step [ms]: "
         + ", ".join(f"{v:.0f}" for v in lag_ms(sensor, truth))
     )
-    print(f"{'estimator':<34} {'median us':>9} {'p99 us':>8} {'noise':>7}  lag per step [ms]")
+    print(f"{'estimator':<40} {'median us':>9} {'p99 us':>8} {'noise':>7} {'exc %':>6}  lag per step [ms]")
     for tau in (0.02, 0.05, 0.1, 0.2):
         est = FourInputEstimator(p, EstimatorConfig(tau_fuel=tau))
         lam, dts = run(est, rows)
         print(
-            f"{f'four-input tau_fuel={tau:.2f} s':<34} {np.median(dts):9.1f} {np.percentile(dts, 99):8.1f} "
-            f"{noise(lam, truth):7.4f}  " + ", ".join(f"{v:.0f}" for v in lag_ms(lam, truth))
+            f"{f'four-input tau_fuel={tau:.2f} s':<40} {np.median(dts):9.1f} {np.percentile(dts, 99):8.1f} "
+            f"{noise(lam, truth):7.4f} {excursion(lam, sensor):6.1f}  "
+            + ", ".join(f"{v:.0f}" for v in lag_ms(lam, truth))
         )
+    tables = NtcOnlyEstimator(p).tables
     for tau in (0.1, 0.3, 0.6):
-        est = NtcOnlyEstimator(p, EstimatorConfig(tau_ntc=tau))
-        lam, dts = run(est, rows)
-        print(
-            f"{f'N_tc-only tau_ntc={tau:.2f} s':<34} {np.median(dts):9.1f} {np.percentile(dts, 99):8.1f} "
-            f"{noise(lam, truth):7.4f}  " + ", ".join(f"{v:.0f}" for v in lag_ms(lam, truth))
-        )
+        for bridge in (True, False):
+            est = NtcOnlyEstimator(p, EstimatorConfig(tau_ntc=tau), tables=tables, bridge_cuts=bridge)
+            lam, dts = run(est, rows)
+            name = f"N_tc-only tau_ntc={tau:.2f} s{'' if bridge else ' (no cut bridge)'}"
+            print(
+                f"{name:<40} {np.median(dts):9.1f} {np.percentile(dts, 99):8.1f} {noise(lam, truth):7.4f} "
+                f"{excursion(lam, sensor):6.1f}  " + ", ".join(f"{v:.0f}" for v in lag_ms(lam, truth))
+            )
 
 
 if __name__ == "__main__":

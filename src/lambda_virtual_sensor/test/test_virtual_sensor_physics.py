@@ -200,3 +200,26 @@ def test_willans_uncertainty_in_plant_gives_the_closed_form_error(delta_ew):
         )
         assert lam_v == pytest.approx(predicted, rel=0.02)
     print(f"delta_ew {delta_ew:+.2f}: worst steady-state error {worst:.3f}")
+
+
+def test_ntc_only_load_reduction_excursion_under_ten_percent_of_spike():
+    """The N_tc-only estimate on 500 -> 300 N*m: excursion above its final value under 10 % of the probe's
+    spike (the four-input estimator's criterion).
+
+    It detects the ECU's fuel cut from the two speeds (engine decelerating faster than its friction alone
+    and the turbine power collapsing) and takes the cut's window out of its power balance (ntc_only module
+    docstring; test_ntc_only_fuel_cut.py shows the spike a short untreated filter has).  With the default
+    0.3 s filter the figure is mostly the estimate's own noise.
+    """
+    r = _brake_run(with_ntc=True)
+    seg = _segments(r)[-1]
+    fin = _settled(seg, 1.0)
+    spike = r["lam_sensor"][seg].max() - r["lam_sensor"][fin].mean()
+    exc_n = r["lam_n"][seg].max() - r["lam_n"][fin].mean()
+    exc_cyl = r["lam_cyl"][seg].max() - r["lam_cyl"][fin].mean()
+    print(
+        f"500 -> 300 N*m: probe spike {spike:.3f}; N_tc-only excursion above its final value {exc_n:.3f} = "
+        f"{100 * exc_n / spike:.1f} % of the spike (truth's own {100 * exc_cyl / spike:.1f} %)"
+    )
+    assert spike > 1.0
+    assert exc_n < 0.1 * spike
