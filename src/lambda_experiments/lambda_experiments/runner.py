@@ -126,8 +126,9 @@ def graph_nodes(exp: Experiment, bag_dir: Path) -> list[NodeSpec]:
     sim = {"use_sim_time": True} if exp.accelerated else {}
     if exp.identification is not None:
         return _identification_nodes(exp, bag_dir, sim)
-    # the CAN gateway publishes one JointState per frame with a shared stamp: timer trigger there
-    sensor_trigger = {"trigger": "timer"} if exp.target == "testbed" else {}
+    # behind the CAN gateway (one JointState per EEC1 frame, the pressure in its own slower IC1 frame)
+    # the sensor estimates each joint sample when it arrives, as in the bench graph
+    sensor_trigger = {"trigger": "sample", "wait_for_pressure": False} if exp.target == "testbed" else {}
     nodes = [
         NodeSpec(
             "lambda_experiments",

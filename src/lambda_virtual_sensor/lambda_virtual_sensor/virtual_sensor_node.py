@@ -15,6 +15,13 @@ Subscribes ``JOINT_STATES`` (joints ``engine``: velocity N_e [rad/s], effort T_e
   temperature does not come (topic missing) is computed with what has arrived once a joint sample
   ``stale_timeout_s`` newer exists or ``max_pending`` samples wait (without T_im: cooler model).
 
+  ``wait_for_pressure: false`` (the bench): a joint sample is computed as soon as it arrives, with
+  the latest pressure (temperature) received that is stamped not after it.  Behind the gateway the
+  pressure comes in its own, slower frame (IC1, 50 ms in the lab's DBC, 500 ms in J1939's default
+  schedule); waiting for it would hold every estimate back by up to one pressure period.  The
+  outputs then depend on arrival order across topics (a replay in the recorded order reproduces
+  them).
+
   Several joint samples per cycle (a source that publishes per CAN frame, e.g. the gateway with
   ``joint_state_trigger: any``): a joint sample stamped less than ``min_sample_interval_s`` after
   the first stamp of the previous sample (or at the same stamp, whatever that interval) belongs
@@ -76,6 +83,9 @@ class VirtualSensorNode(Node):
         a quarter of the 10 ms test-bed/controller period (0.25 / the default ``publish_rate_hz``),
         well above the spread of one CAN burst (an 8-byte J1939 frame takes ~0.5 ms at 250 kbit/s)
         and well below the fastest joint-state rate in the graph (100 Hz).
+    wait_for_pressure : bool
+        ``sample`` trigger: wait for a pressure (temperature) sample stamped at or after the joint
+        sample (deterministic, default) or compute at once with the latest one received.
     stale_timeout_s : float
         Largest accepted input age (0.005-10 s).
     parameter_file : str
@@ -103,6 +113,7 @@ class VirtualSensorNode(Node):
         self.declare_parameter("trigger", "sample")
         self.declare_parameter("max_pending", 50)
         self.declare_parameter("min_sample_interval_s", 0.0025)
+        self.declare_parameter("wait_for_pressure", True)
         self.declare_parameter("publish_rate_hz", 100.0)
         self.declare_parameter("stale_timeout_s", 0.2)
         self.declare_parameter("parameter_file", "")
@@ -216,8 +227,8 @@ class VirtualSensorNode(Node):
                 reasons.append(f"stale_timeout_s: value {v!r} outside [0.005, 10] s")
             elif name == "parameter_file" and not isinstance(v, str):
                 reasons.append(f"parameter_file: value {v!r} is not a string")
-            elif name == "use_T_im" and not isinstance(v, bool):
-                reasons.append(f"use_T_im: value {v!r} is not a boolean")
+            elif name in ("use_T_im", "wait_for_pressure") and not isinstance(v, bool):
+                reasons.append(f"{name}: value {v!r} is not a boolean")
             elif name in RANGES and not _is_num(v):
                 reasons.append(f"{name}: value {v!r} is not a number")
         if not reasons:
@@ -357,7 +368,7 @@ class VirtualSensorNode(Node):
 
     def _process_pending(self) -> None:
         """Compute every waiting joint sample whose pressure (temperature) sample is known."""
-        waits = self._waits_for()
+        waits = self._waits_for() if self.get_parameter("wait_for_pressure").value else ()
         limit = int(self.get_parameter("max_pending").value)
         timeout = float(self.get_parameter("stale_timeout_s").value)
         while self._pending:

@@ -149,3 +149,31 @@ def test_min_sample_interval_is_validated(ros):
         assert not res.successful and "min_sample_interval_s" in res.reason
     assert node.get_parameter("min_sample_interval_s").value == 0.0025
     assert node.set_parameters([Parameter("min_sample_interval_s", value=0.0)])[0].successful
+
+
+def test_without_waiting_a_joint_sample_is_estimated_at_once_with_the_last_pressure(ros):
+    # the bench (behind the gateway the pressure frame is slower than the engine frame): one estimate
+    # per joint sample as it arrives, using the latest pressure stamped not after it
+    node = ros.add(
+        VirtualSensorNode(context=ros.context, parameter_overrides=[Parameter("wait_for_pressure", value=False)])
+    )
+    feed = _Feed(ros, node)
+    p_im, T_im_C = _inputs(0)
+    feed.pressure_temperature(T0, p_im, T_im_C)  # one pressure sample, then joint samples only
+    for k in range(N_CYCLES):
+        feed.joint(T0 + k * DT, _values(k, 0))
+        assert ros.wait_for(lambda n=k + 1: len(feed.lam) >= n, 5.0), f"cycle {k} waited for a pressure sample"
+    assert feed.errors == [] and node.published == N_CYCLES
+
+    from lambda_model.parameters import load_parameters
+    from lambda_virtual_sensor.config import EstimatorConfig
+    from lambda_virtual_sensor.four_input import FourInputEstimator
+
+    est = FourInputEstimator(load_parameters(None), EstimatorConfig())
+    ref = []
+    for k in range(N_CYCLES):
+        v = _values(k, 0)
+        ref.append(est.update(T0 + k * DT, v["N_e"], v["N_tc"], p_im, v["T_e"], T_im_C + 273.15).lambda_)
+    assert feed.lam == pytest.approx(ref, rel=1e-12)  # held pressure of cycle 0 throughout
+    res = node.set_parameters([Parameter("wait_for_pressure", value="no")])[0]
+    assert not res.successful and node.get_parameter("wait_for_pressure").value is False  # rclpy: BOOL only

@@ -7,9 +7,11 @@ virtual_sensor:
   ros__parameters:
     estimator: four_input
     publish_rate_hz: 100.0
-    # one estimate per gateway JointState (one per EEC1 frame, 20 ms), at its stamp: replayable from
-    # the bag; each waits for the next intake-pressure sample (IC1, 50 ms)
+    # one estimate per gateway JointState (one per EEC1 frame, 20 ms), at its stamp, computed when it
+    # arrives with the latest intake pressure (IC1 comes every 50 ms: waiting for the next one would
+    # hold each estimate back by 0-50 ms)
     trigger: sample
+    wait_for_pressure: false
 mu_controller:
   ros__parameters:
     autostart: false            # activate through the lifecycle services at the bench
