@@ -10,12 +10,17 @@ The continuous-time model :class:`ContinuousPlant` is ``dx/dt = f(x, u)``, ``y =
 the plant's own gas path (:func:`lambda_model.kernel.air_path`, the compiled equations of the
 simulator) and, written here with the same equations, the ECU governor (PI on speed, the fuel
 cut and limits inactive at an operating point), the EM's G_elm (3.48), the water brake's PI
-fill-level loop (3.54), the shaft (3.19), the in-cylinder mixing (2.95), the exhaust-gas
-composition and the lambda probe.  The simulator's one-step-delayed duct-loss flow is solved as
-the algebraic equation it stands for; its transport and cycle delays (injection -> power stroke,
-inlet -> induction, induction -> exhaust, charge-air ducts, exhaust duct) are Padé
-approximations of the delays at the operating point (order ``pade_order``; their variation with
-speed has no first-order effect at an equilibrium).
+fill-level loop (3.54), the shaft (3.19), the in-cylinder mixing (2.95) and the exhaust-gas
+composition.  The lambda probe (kernel "Probe path": plug flow from the valves through the
+manifold and the turbine, a first-order lag on the fuel fraction, lambda of the lagged fraction)
+is at an operating point the linear filter :meth:`ContinuousPlant.probe` on the valves' fuel
+fraction ``f_out``: delay ``m_em / m_t + tau_duct`` (Padé), lag ``tau_lambda``, gain
+``d lambda / d f``; ``LinearModel.siso(inp, "lambda_sensor")`` puts it in series.  The
+simulator's one-step-delayed duct-loss flow is solved as the algebraic equation it stands for;
+its transport and cycle delays (injection -> power stroke, inlet -> induction, induction ->
+exhaust, charge-air ducts, valves -> probe) are Padé approximations of the delays at the
+operating point (order ``pade_order``; their variation with speed has no first-order effect at
+an equilibrium).
 
 ``G`` (cmd [V] -> lambda) and ``G_d`` (brake torque set-point [N*m] -> lambda) are the columns of
 the central-difference Jacobian ``(A, B, C, D)`` (:func:`linearise`); :func:`step_size_study`
@@ -43,6 +48,7 @@ from lambda_model.plant import HybridPlant, Uncertainty
 __all__ = [
     "STATE_NAMES",
     "INPUT_NAMES",
+    "OUTPUT_NAMES",
     "ContinuousPlant",
     "OperatingPoint",
     "LinearModel",
@@ -58,6 +64,8 @@ __all__ = [
 
 RPM = 2.0 * math.pi / 60.0
 INPUT_NAMES = ("cmd_V", "M_brake_set", "N_e_set")
+#: outputs of :class:`ContinuousPlant` (rows of ``C``, ``D``); ``lambda_sensor`` is built on ``f_out``
+OUTPUT_NAMES = ("lambda_cyl", "f_out")
 _BASE = (
     "w_e",
     "w_tc",
@@ -114,7 +122,14 @@ class ContinuousPlant:
     Notes
     -----
     Inputs ``u = (cmd_V [V], M_brake_set [N*m], N_e_set [rad/s])``; outputs
-    ``(lambda_cyl, lambda_sensor)``.
+    ``(lambda_cyl, f_out)`` (:data:`OUTPUT_NAMES`), ``f_out`` the fuel mass fraction of the gas
+    at the exhaust valves.  The probe's small-signal path from ``f_out`` is :meth:`probe`.
+
+    States ``f_em`` (well-mixed manifold composition), ``duct_*`` and ``lam_s`` are the former
+    probe model (manifold lambda through the duct delay and a lag on lambda).  No output reads
+    them any more (the plant's probe now sees the plug flow, kernel "Probe path"); they are
+    unobservable from ``lambda_cyl`` and stay so that ``A`` -- and with it ``G``, ``G_d``, their
+    full order and the design-model files made from them -- is unchanged.
     """
 
     def __init__(self, plant: HybridPlant, x_ref: np.ndarray, pade_order: int = 1):
@@ -138,6 +153,11 @@ class ContinuousPlant:
         T_to = y[K.Y_T_EM] * (1.0 - y[K.Y_ETA_T] * (1.0 - max(y[K.Y_PI_T], 1.0) ** (-kg)))
         rho_to = P[K.P_P_AMB] / (P[K.P_R_G] * T_to)
         tau_duct = P[K.P_L_SENS] * P[K.P_A_EXH] * rho_to / max(y[K.Y_M_T], 1e-3)
+        #: valves -> probe transport delay of the plug flow (kernel "Probe path"): manifold
+        #: residence time m_em / m_t plus the duct after the turbine [s]
+        self.tau_probe = float(x_ref[5] / max(y[K.Y_M_T], 1e-3) + tau_duct)
+        #: probe time constant, a first-order lag on the fuel fraction (O2 signal) [s]
+        self.tau_lambda = float(P[K.P_TAU_LAM])
         self.delays = {}
         k = len(_BASE)
         names = list(_BASE)
@@ -187,7 +207,7 @@ class ContinuousPlant:
         return dl.A @ z + dl.B[:, 0] * u_in if z.size else np.zeros(0)
 
     def evaluate(self, x: np.ndarray, u: np.ndarray):
-        """Return ``(dx/dt, y)`` with ``y = (lambda_cyl, lambda_sensor)``."""
+        """Return ``(dx/dt, y)`` with ``y = (lambda_cyl, f_out)`` (:data:`OUTPUT_NAMES`)."""
         P = self._P
         x = np.asarray(x, float)
         cmd, M_set_in, w_set = float(u[0]), float(u[1]), float(u[2])
@@ -223,6 +243,8 @@ class ContinuousPlant:
         lam_cyl = (x_res * cz + lam_fc) / (1.0 + x_res - x_res * Dd)
         f_out = m_f_burn / (m_air_burn + m_f_burn)
         f_em = x[13]
+        # the former probe model (duct delay and lag on the manifold lambda); no output reads it any
+        # more, it stays so that A (G, G_d, the design models) is unchanged (class Notes)
         lam_em = (1.0 / f_em - 1.0) / AFR
         lam_probe_in = self._delay_out(x, "duct", lam_em)
         dx = np.zeros(self.n)
@@ -241,15 +263,29 @@ class ContinuousPlant:
         dx[14] = (lam_probe_in - x[14]) / P[K.P_TAU_LAM]
         for name, v in (("inj", m_f), ("ind", m_e), ("ieg", lam_cyl), ("tac", T_ac), ("duct", lam_em)):
             dx[self.delays[name].sl] = self._delay_der(x, name, v)
-        return dx, np.array([lam_cyl, x[14]])
+        return dx, np.array([lam_cyl, f_out])
 
     def f(self, x, u) -> np.ndarray:
         """State derivative ``dx/dt``."""
         return self.evaluate(x, u)[0]
 
     def h(self, x, u) -> np.ndarray:
-        """Return the outputs ``(lambda_cyl, lambda_sensor)``."""
+        """Return the outputs ``(lambda_cyl, f_out)`` (:data:`OUTPUT_NAMES`)."""
         return self.evaluate(x, u)[1]
+
+    def probe(self, f_out: float) -> control.TransferFunction:
+        """Small-signal probe path ``f_out -> lambda_sensor`` at the fuel fraction ``f_out`` (kernel "Probe path").
+
+        Plug flow from the valves to the probe (delay :attr:`tau_probe`, Padé of order
+        :attr:`pade_order` as the other delays), the probe's first-order lag on the fuel fraction
+        (:attr:`tau_lambda`) and its characteristic ``lambda = (1/f - 1) / AFR_st`` linearised,
+        ``d lambda / d f = -1 / (AFR_st f^2)``.
+        """
+        gain = -1.0 / (self._P[K.P_AFR] * f_out * f_out)
+        tf = control.tf([gain], [self.tau_lambda, 1.0])
+        if self.pade_order > 0 and self.tau_probe > 0.0:
+            tf = tf * control.tf(*control.pade(self.tau_probe, self.pade_order))
+        return tf
 
     def complete(self, xb: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Extend a base state with the Padé states at the equilibrium of their inputs."""
@@ -286,7 +322,7 @@ class OperatingPoint:
     x, u : ndarray
         Equilibrium state and inputs.
     y : ndarray
-        ``(lambda_cyl, lambda_sensor)`` there.
+        ``(lambda_cyl, f_out)`` there (:data:`OUTPUT_NAMES`).
     sim_offset : float
         Largest scaled difference between the simulated and the polished equilibrium.
     residual : float
@@ -434,11 +470,16 @@ class LinearModel:
     ----------
     op : OperatingPoint
     A, B, C, D : ndarray
-        Full Jacobians (inputs :data:`INPUT_NAMES`, outputs ``lambda_cyl``, ``lambda_sensor``).
+        Full Jacobians (inputs :data:`INPUT_NAMES`, outputs :data:`OUTPUT_NAMES`).
     G : control.StateSpace
         cmd [V] -> lambda_cyl.
     G_d : control.StateSpace
         Brake torque set-point [N*m] -> lambda_cyl.
+
+    Notes
+    -----
+    ``siso(inp, "lambda_sensor")`` is the channel to ``f_out`` in series with the probe path
+    (:meth:`ContinuousPlant.probe` at the operating point's ``f_out``).
     """
 
     op: OperatingPoint
@@ -450,9 +491,24 @@ class LinearModel:
     G_d: control.StateSpace
 
     def siso(self, inp: str = "cmd_V", out: str = "lambda_cyl") -> control.StateSpace:
-        """One input/output channel as a state-space model."""
+        """One input/output channel as a state-space model.
+
+        Parameters
+        ----------
+        inp : str
+            One of :data:`INPUT_NAMES`.
+        out : {"lambda_cyl", "f_out", "lambda_sensor"}
+            Output; ``lambda_sensor`` is the physical probe (plug-flow delay, lag, characteristic).
+
+        Returns
+        -------
+        control.StateSpace
+        """
         i = INPUT_NAMES.index(inp)
-        o = ("lambda_cyl", "lambda_sensor").index(out)
+        if out == "lambda_sensor":
+            to_f = self.siso(inp, "f_out")
+            return control.series(to_f, control.ss(self.op.model.probe(float(self.op.y[1]))))
+        o = OUTPUT_NAMES.index(out)
         return control.ss(self.A, self.B[:, [i]], self.C[[o], :], self.D[[o]][:, [i]])
 
 
@@ -461,9 +517,7 @@ def _jacobians(op: OperatingPoint, eps: float):
     x0, u0 = op.x, op.u
     n = m.n
     sx = np.maximum(np.abs(x0), m.typical)
-    sx[len(_BASE) :] = np.maximum(
-        np.abs(x0[len(_BASE) :]), 1e-3 * np.max(np.abs(x0[len(_BASE) :]), initial=1e-9)
-    )
+    sx[len(_BASE) :] = np.maximum(np.abs(x0[len(_BASE) :]), 1e-3 * np.max(np.abs(x0[len(_BASE) :]), initial=1e-9))
     A = np.zeros((n, n))
     C = np.zeros((2, n))
     for j in range(n):
@@ -619,6 +673,7 @@ def small_signal_check(
     amplitude: float,
     duration_s: float = 20.0,
     dt_out=0.01,
+    output: str = "lambda_cyl",
 ) -> dict:
     """Compare the non-linear plant's lambda response to a step with the linear model's.
 
@@ -637,27 +692,34 @@ def small_signal_check(
         Step size (V or N*m).
     duration_s, dt_out : float
         Horizon and sampling of the comparison [s].
+    output : {"lambda_cyl", "lambda_sensor"}
+        Compared output: the in-cylinder lambda (``G``, ``G_d``) or the physical probe
+        (noise-free, :meth:`LinearModel.siso`).
 
     Returns
     -------
     dict
-        ``t``, ``y_nl``, ``y_lin`` (deviations of lambda_cyl), ``nrmse`` (RMS error over the RMS
+        ``t``, ``y_nl``, ``y_lin`` (deviations of the output), ``nrmse`` (RMS error over the RMS
         of the non-linear deviation) and ``nrmse_range`` (over its range).
     """
+    col = {"lambda_cyl": K.Y_LAM_CYL, "lambda_sensor": K.Y_LAM_S}[output]
     p = op.model.plant
     plant = HybridPlant(p.params, uncertainty=op.uncertainty, noise=False, compressor_map=p.cmap)
     plant.steady_state(op.N_e_rpm, op.M_brake, op.cmd_V)
     plant.advance(int(round(op.settle_s / plant.dt)))
-    y0 = plant.outputs()["lambda_cyl"]
+    y0 = plant.outputs()[output]
     inputs = {"cmd_V": op.cmd_V, "M_brake_set": op.M_brake}
     inputs[input_name] += amplitude
     plant.set_inputs(**inputs)
     n_sub = int(round(dt_out / plant.dt))
     n = int(round(duration_s / plant.dt))
     Y = plant.advance(n, record_every=n_sub)
-    y_nl = Y[:, K.Y_LAM_CYL] - y0
+    y_nl = Y[:, col] - y0
     t = np.arange(len(y_nl)) * dt_out
-    sys = lin.G if input_name == "cmd_V" else lin.G_d
+    if output == "lambda_cyl":
+        sys = lin.G if input_name == "cmd_V" else lin.G_d
+    else:
+        sys = lin.siso(input_name, output)
     _, y_lin = control.forced_response(sys, t, np.full(len(t), amplitude))
     y_lin = np.asarray(y_lin).ravel()
     e = y_nl - y_lin

@@ -116,10 +116,7 @@ def test_signs_and_stability(points):
         poles = np.linalg.eigvals(lm.A)
         dcG = float(np.real(control.dcgain(lm.G)))
         dcGd = float(np.real(control.dcgain(lm.G_d)))
-        print(
-            f"{key}: lambda {op.y[0]:.3f}, slowest pole {poles.real.max():.3f}, "
-            f"DC G {dcG:.4g}, G_d {dcGd:.4g}"
-        )
+        print(f"{key}: lambda {op.y[0]:.3f}, slowest pole {poles.real.max():.3f}, DC G {dcG:.4g}, G_d {dcGd:.4g}")
         assert np.all(poles.real < 0)
         assert dcG > 0  # more EM torque -> less fuel -> higher lambda
         assert dcGd < 0  # more load -> more fuel -> lower lambda
@@ -159,3 +156,33 @@ def test_balanced_truncation_within_hankel_bound(points):
         assert r.reduced.nstates == order
         assert r.error <= r.bound * (1 + 1e-6)
         assert r.error >= 0.5 * r.hsv[order]  # lower bound sigma_{r+1} of any order-r approximation
+
+
+def test_lambda_sensor_channel_matches_the_plant_probe(params, points):
+    # The plant's probe (kernel "Probe path"): plug flow from the valves through manifold and turbine
+    # (m_em / m_t) and the duct to the probe, a first-order lag tau_lambda on the fuel fraction, lambda
+    # of the lagged fraction.  The linear lambda_sensor is that path at the operating point in series
+    # with the channel to the valves' fuel fraction.  Over 20 s it is dominated by the turbocharger
+    # (5 %, as lambda_cyl); over the first 0.5 s the probe's own delay and lag decide: the former
+    # well-mixed model (manifold mixing lag, duct delay, lag on lambda) was 4 % (load) and 11 % (command)
+    # off there.
+    op, lm = points["1600"]
+    m = op.model
+    out = op.outputs
+    tau_em = m.tau_probe - m.delays["duct"].tau  # manifold residence time of the plug flow
+    assert tau_em == pytest.approx(op.x[5] / out["m_t"], rel=1e-3)  # the simulator's m_em / m_t
+    assert m.tau_lambda == params.sensors.tau_lambda
+    print(
+        f"1600 rpm: valves -> probe {1e3 * m.tau_probe:.1f} ms (manifold {1e3 * tau_em:.1f} ms, duct "
+        f"{1e3 * m.delays['duct'].tau:.1f} ms), probe lag {1e3 * m.tau_lambda:.0f} ms, f_out {op.y[1]:.5f}"
+    )
+    for inp, a in (("M_brake_set", 5.0), ("cmd_V", _cmd_step())):
+        r = small_signal_check(op, lm, inp, a, output="lambda_sensor")
+        r_fast = small_signal_check(op, lm, inp, a, duration_s=0.5, output="lambda_sensor")
+        print(f"{inp} step {a:.4g}: lambda_sensor NRMSE over 20 s {r['nrmse']:.4f}, over 0.5 s {r_fast['nrmse']:.4f}")
+        assert r["nrmse"] < 0.05
+        assert r_fast["nrmse"] < 0.03
+        # in steady state the probe reads the in-cylinder lambda (lambda(f_out) = m_air / (AFR m_f))
+        sens = lm.siso(inp, "lambda_sensor")
+        cyl = lm.G if inp == "cmd_V" else lm.G_d
+        assert float(np.real(control.dcgain(sens))) == pytest.approx(float(np.real(control.dcgain(cyl))), rel=1e-5)
