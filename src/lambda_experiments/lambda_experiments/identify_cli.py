@@ -72,6 +72,7 @@ __all__ = [
 APPLIED_COMMAND_SIGNAL = f"{contract.SIM_EM_COMMAND_APPLIED.name}:effort[{contract.JOINT_ELECTRIC_MOTOR}]"
 #: The EM command as published (no stamp: its log time is when the recorder received it) [V].
 COMMAND_SIGNAL = contract.EM_COMMAND.name
+_STAMP_TOL = 0.25  # header stamps within this fraction of a period count as on the time base
 
 
 def _bag_topics(bag: Path) -> dict[str, tuple[str, bool]]:
@@ -211,12 +212,17 @@ def _signals(args):
     hi = min(tu[-1], ty[-1]) if args.end_s is None else min(args.end_s, tu[-1], ty[-1])
     if args.time == "header":
         # start at an input stamp (within a period): the held input then switches where the plant's did
-        j = int(np.searchsorted(tu, lo - 1e-6 * dt))
+        j = int(np.searchsorted(tu, lo - _STAMP_TOL * dt))
         if j < len(tu) and tu[j] - lo < dt:
             lo = float(tu[j])
     if hi - lo < 2 * dt:
         raise IdentificationError(f"the window [{lo:g}, {hi:g}] s holds fewer than two samples")
     t, d = pp.resample({"u": (tu, s_u.y), "y": (ty, s_y.y)}, dt, hold={"u"}, t_start=lo, t_end=hi)
+    if args.time == "header":
+        # stamps of a simulated clock carry the rounding of its float time (a few ns after minutes): hold
+        # the input sample stamped up to a quarter period after a grid time, not the one before it
+        i = np.clip(np.searchsorted(tu, t + _STAMP_TOL * dt, side="right") - 1, 0, len(tu) - 1)
+        d["u"] = np.asarray(s_u.y, dtype=float)[i]
     return t - t[0], d["u"], d["y"], dt
 
 

@@ -5,11 +5,13 @@ source publishes the command at its 10 ms ticks (the recorder logs it at that si
 plant takes it at the start of its next step -- one period later, or two when the message arrives
 after the plant's tick (30 % here) -- and publishes what it applied (``/sim/em/command_applied``,
 stamped with the step's start) and the EM torque of Eq. 3.48 (``/testbed/joint_states``, stamped
-with the sample time).  From the applied command and the header stamps the estimate meets the
-issue's 2 % on the poles, the zero and the DC gain; the command as logged (the earlier default)
-leads the plant's input by 1-2 periods, which moves the zero by 10-30 %.  At this SNR (~30 dB,
-1 min of fit data) the zero is noise-limited: 0.3-2.1 % over the noise seeds 1-6 (1.6 % with the
-seed used here), the poles and DC gain within 0.5 %.
+with the sample time).  The stamps are a few ns off the 10 ms grid, as a float simulated clock's
+are (identify holds the input sample stamped within a quarter period of a grid time; with the
+resampler's own 1e-11 s the zero here was 2.8 % off).  From the applied command and the header
+stamps the estimate meets the issue's 2 % on the poles, the zero and the DC gain; the command as
+logged (the earlier default) leads the plant's input by 1-2 periods, which moves the zero by
+10-30 %.  At this SNR (~30 dB, 1 min of fit data) the zero is noise-limited: 0.2-1.8 % over the
+noise seeds 1-8 (1.4 % with the seed used here), the poles and DC gain within 0.4 %.
 """
 
 import control
@@ -61,8 +63,10 @@ def _write_bag(path, with_applied=True):
     def ns(t):
         return T0 + int(round(t * 1e9))
 
-    def header(t):
-        v = ns(t)
+    jitter = np.random.default_rng(7)
+
+    def header(t):  # a simulated clock's stamps: float time rounded to ns, off the grid by a few ns
+        v = ns(t) + int(jitter.integers(-5, 6))
         return Header(stamp=Time(sec=v // 10**9, nanosec=v % 10**9), frame_id="")
 
     def lag():  # the recorder logs with the simulated time it has: the message's own time
