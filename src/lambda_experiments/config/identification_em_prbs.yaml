@@ -1,7 +1,10 @@
 # Identification experiment of the electric motor (thesis Sec. 3.7.1), executed by the
 # experiment runner; analysed afterwards with
-#   identify BAG --input /testbed/em/command --output /testbed/joint_states:effort[electric_motor] \
-#            --poles 3 --zeros 1
+#   identify BAG --input /sim/em/command_applied:effort[electric_motor] \
+#            --output /testbed/joint_states:effort[electric_motor] --poles 3 --zeros 1
+# (the input the plant simulator applied, stamped with the simulated time it took effect; identify
+# then uses header stamps.  On the bench, without the simulator, the input is /testbed/em/command:
+# set identify: {input: /testbed/em/command} and drop /sim/em/command_applied from record_topics.)
 #
 # Schema (all fields required unless marked optional):
 #   name              str    experiment name; the bag is recorded as bags/<name>-<timestamp>
@@ -27,8 +30,9 @@
 #   identify {input, output, poles, zeros, args} (default: the command above). The runner starts
 #   recorder, water-brake bridge, plant simulator and prbs_source (no controller), then runs
 #   identify on the PRBS part of the bag: report folder = bag/ + identify/model.yaml + report.md.
-#   Simulated time faster than ~2.5x makes the command reach the plant up to a tick later than
-#   recorded (timing jitter), which biases the zero of the fit (see test_identification_end_to_end).
+#   The plant takes a command at its next 10 ms step, up to a tick after the recorder logs it (more
+#   often the faster simulated time runs); identified from /testbed/em/command that jitter biases the
+#   zero of the fit by 3-12 %, from /sim/em/command_applied it does not (test_identification_end_to_end).
 #
 # Choices here: 8-bit register and 0.2 s clock give a 51 s period and a band of
 # 0.02 ... 2.2 Hz (0.12 ... 14 rad/s) around the EM poles of Eq. 3.48 (0.58 and 2.3 rad/s);
@@ -48,8 +52,10 @@ prbs:
 duration_s: 204.0
 plant: {seed: 1, noise: true}
 time: {accelerated: true, rate: 2.0}
+identify: {input: "/sim/em/command_applied:effort[electric_motor]"}
 record_topics:
   - /testbed/em/command
+  - /sim/em/command_applied
   - /testbed/joint_states
   - /testbed/waterbrake/torque
   - /testbed/waterbrake/torque_setpoint

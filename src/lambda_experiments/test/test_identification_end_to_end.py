@@ -126,6 +126,9 @@ def test_identification_file_schema_and_graph(tmp_path):
     assert plant["initial_cmd_v"] == PRBS["offset_V"] and plant["initial_torque_nm"] == BRAKE_NM
     shipped = load_experiment("identification_em_prbs.yaml")
     assert shipped.identification.poles == 3 and shipped.identification.zeros == 1
+    # the shipped run records the plant's applied command and identifies from it
+    assert shipped.identification.input == APPLIED_COMMAND_SIGNAL
+    assert "/sim/em/command_applied" in shipped.record_topics
     bad = yaml.safe_load(_ident_file(tmp_path).read_text())
     bad["controller_active"] = True
     (tmp_path / "bad.yaml").write_text(yaml.safe_dump(bad))
