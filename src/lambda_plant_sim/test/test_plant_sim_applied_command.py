@@ -105,9 +105,10 @@ def test_applied_command_is_stamped_with_the_simulated_time_it_took_effect(ros):
     assert shifted > 1e4 * aligned
 
 
-def test_applied_command_in_real_time_and_accelerated_modes(ros):
+def _timed_sink(ros):
+    """Applied commands as (stamp, receive time, value) [ns, ns, V] and the joint-state stamps [ns]."""
     sink = ros.node("applied_sink")
-    applied, outputs = [], []  # (stamp, receive time) [ns]; output stamps [ns]
+    applied, outputs = [], []
 
     def on_applied(m):
         applied.append((_ns(m.header.stamp), sink.get_clock().now().nanoseconds, m.effort[0]))
@@ -119,22 +120,29 @@ def test_applied_command_in_real_time_and_accelerated_modes(ros):
         lambda m: outputs.append(_ns(m.header.stamp)),
         c.qos_profile(c.JOINT_STATES),
     )
-    node = _node(ros, publish_rate_hz=50.0, noise=False)
+    return applied, outputs
+
+
+def test_applied_command_in_real_time_mode(ros):
+    applied, _ = _timed_sink(ros)
+    _node(ros, publish_rate_hz=50.0, noise=False)
     assert ros.wait_for(lambda: len(applied) >= 10, 10.0)
-    rt = [a for a in applied if a[0] > 10**15]  # wall-clock stamps
-    assert len(rt) >= 10 and all(b[0] > a[0] for a, b in zip(rt, rt[1:], strict=False))
-    # real time: the node clock at publication minus the step (>= one 20 ms period) -- received later
+    rt = list(applied)
+    assert all(b[0] > a[0] for a, b in zip(rt, rt[1:], strict=False))
+    # the node clock at publication minus the step (>= one 20 ms period): received after that
     assert all(recv - stamp >= 20_000_000 for stamp, recv, _ in rt)
     assert all(v == 0.0 for _, _, v in rt)
-    node.set_parameters([Parameter("accelerated", value=True), Parameter("rate_factor", value=5.0)])
-    assert ros.wait_for(lambda: sum(a[0] < 10**15 for a in applied) >= 20, 10.0)
-    node.set_parameters([Parameter("lockstep", value=True)])  # stop the timer
-    ros.wait_for(lambda: False, 0.3)
-    acc = sorted(a[0] for a in applied if a[0] < 10**15)  # simulated-time stamps
-    out = set(outputs)
-    # simulated time: consecutive 20 ms step starts, each the stamp of the previous step's output
-    assert {b - a for a, b in zip(acc, acc[1:], strict=False)} == {20_000_000}
-    assert all(a + 20_000_000 in out for a in acc)
+
+
+def test_applied_command_in_accelerated_mode(ros):
+    applied, outputs = _timed_sink(ros)
+    _node(ros, publish_rate_hz=50.0, accelerated=True, rate_factor=5.0, noise=False)
+    assert ros.wait_for(lambda: len(applied) >= 20, 10.0)
+    acc = [a[0] for a in applied]  # in publication order (reliable, one publisher)
+    assert ros.wait_for(lambda: all(a + 20_000_000 in set(outputs) for a in acc), 5.0)
+    # simulated time: consecutive 20 ms step starts (from the first one matched), each the stamp of the
+    # output of the step before
+    assert acc[0] % 20_000_000 == 0 and {b - a for a, b in zip(acc, acc[1:], strict=False)} == {20_000_000}
 
 
 def test_applied_command_follows_can_command_frames(ros):
