@@ -3,8 +3,9 @@
 #   identify BAG --input /sim/em/command_applied:effort[electric_motor] \
 #            --output /testbed/joint_states:effort[electric_motor] --poles 3 --zeros 1
 # (the input the plant simulator applied, stamped with the simulated time it took effect; identify
-# then uses header stamps.  On the bench, without the simulator, the input is /testbed/em/command:
-# set identify: {input: /testbed/em/command} and drop /sim/em/command_applied from record_topics.)
+# then uses header stamps).  The runner's identify.input defaults to auto: that applied command when
+# the bag holds it (simulation), else /testbed/em/command (the bench, where no simulator publishes
+# /sim/em/command_applied: its entry in record_topics then records nothing).
 #
 # Schema (all fields required unless marked optional):
 #   name              str    experiment name; the bag is recorded as bags/<name>-<timestamp>
@@ -27,7 +28,7 @@
 #   lambda_experiments.experiment): title, thesis, description, target, can, load_profile (a brake
 #   profile instead of the generated one-segment step; at least settle_s + duration_s long),
 #   plant {seed, noise, uncertainty, parameters}, time {accelerated, rate}, graph, and
-#   identify {input, output, poles, zeros, args} (default: the command above). The runner starts
+#   identify {input, output, poles, zeros, args} (default: input auto, the rest as above). The runner starts
 #   recorder, water-brake bridge, plant simulator and prbs_source (no controller), then runs
 #   identify on the PRBS part of the bag: report folder = bag/ + identify/model.yaml + report.md.
 #   The plant takes a command at its next 10 ms step, up to a tick after the recorder logs it (more
@@ -52,7 +53,6 @@ prbs:
 duration_s: 204.0
 plant: {seed: 1, noise: true}
 time: {accelerated: true, rate: 2.0}
-identify: {input: "/sim/em/command_applied:effort[electric_motor]"}
 record_topics:
   - /testbed/em/command
   - /sim/em/command_applied

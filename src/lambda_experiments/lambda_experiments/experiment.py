@@ -129,7 +129,10 @@ class Identification:
     duration_s : float
         Length of the PRBS part [s].
     input, output : str
-        ``identify`` signals, ``TOPIC[:FIELD]``.
+        ``identify`` signals, ``TOPIC[:FIELD]``.  ``input`` ``auto`` (default): the plant's applied
+        command (``/sim/em/command_applied``) when the bag holds it, else ``/testbed/em/command``
+        (the bench), chosen by the runner after the recording
+        (:func:`lambda_experiments.identify_cli.default_input`).
     poles, zeros : int
         Model structure passed to ``identify``.
     args : list of str
@@ -140,7 +143,7 @@ class Identification:
     settle_s: float
     prbs: dict
     duration_s: float
-    input: str = _c.EM_COMMAND.name
+    input: str = "auto"
     output: str = f"{_c.JOINT_STATES.name}:effort[electric_motor]"
     poles: int = 3
     zeros: int = 1
@@ -447,6 +450,8 @@ def _load_identification(doc: dict, p: Path) -> Experiment:
                 f"{w}: field 'load_profile': {profile.name} is shorter than settle_s + duration_s = {ident.total_s:g} s"
             )
     for t in (ident.input, ident.output):
+        if t == "auto":
+            t = _c.EM_COMMAND.name  # the fallback of auto must be recorded (the applied command may be)
         if t.split(":")[0].strip() not in topics and topics not in ("contract", "all"):
             raise ExperimentError(f"{w}: field 'record_topics' must include {t.split(':')[0]!r} (identify {t})")
     return Experiment(

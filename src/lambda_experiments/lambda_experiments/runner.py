@@ -646,6 +646,8 @@ def _run_identification(exp: Experiment, out: Path, t0: float) -> Path:
     if exp.load_profile is None:
         exp = dataclasses.replace(exp, load_profile=identification_profile(exp, out / "brake_profile.yaml"))
     bag = run_once(exp, out, "bag")
+    if idf.input == "auto":  # the plant's applied command when recorded (simulation), else the command
+        idf = dataclasses.replace(idf, input=identify_cli.default_input(bag))
     start, end, settle = prbs_window(bag, idf)
     argv = [
         str(bag),

@@ -52,7 +52,7 @@ def _ident_file(tmp_path):
         "prbs": PRBS,
         "duration_s": 3 * PERIOD_S,  # 1.5 periods to fit, 1.5 to validate
         "record_topics": ["/testbed/em/command", "/sim/em/command_applied", "/testbed/joint_states", "/diagnostics"],
-        "identify": {"input": APPLIED_COMMAND_SIGNAL},  # the command as the plant applied it
+        # no identify.input: auto, the runner takes the command as the plant applied it (recorded here)
         "plant": {"seed": 3, "noise": True},
         "time": {"accelerated": True, "rate": 2.5},
         "graph": "processes",
@@ -126,9 +126,10 @@ def test_identification_file_schema_and_graph(tmp_path):
     assert plant["initial_cmd_v"] == PRBS["offset_V"] and plant["initial_torque_nm"] == BRAKE_NM
     shipped = load_experiment("identification_em_prbs.yaml")
     assert shipped.identification.poles == 3 and shipped.identification.zeros == 1
-    # the shipped run records the plant's applied command and identifies from it
-    assert shipped.identification.input == APPLIED_COMMAND_SIGNAL
-    assert "/sim/em/command_applied" in shipped.record_topics
+    # the shipped run records the plant's applied command; the runner identifies from it when the bag
+    # holds it (input auto), else from the command (the bench)
+    assert shipped.identification.input == "auto"
+    assert "/sim/em/command_applied" in shipped.record_topics and "/testbed/em/command" in shipped.record_topics
     bad = yaml.safe_load(_ident_file(tmp_path).read_text())
     bad["controller_active"] = True
     (tmp_path / "bad.yaml").write_text(yaml.safe_dump(bad))
