@@ -38,9 +38,33 @@ Subscribes ``JOINT_STATES`` (joints ``engine``: velocity N_e [rad/s], effort T_e
   then depend on message arrival against the timer phase).
 
 Fail safe: an input older than ``stale_timeout_s`` (STALE), a message stamped before the
-previous one of its topic, a non-finite value or a rejected sample (ERROR) publishes nothing;
-the reason is in the ``estimate`` diagnostic.  Parameters are validated in a parameter callback
-(rejected with the reason, the old value kept); an accepted change rebuilds the estimator.
+previous one of its topic (by up to ``SOURCE_RESTART_S``), a non-finite value or a rejected
+sample (ERROR) publishes nothing; the reason is in the ``estimate`` diagnostic.
+
+Time going backwards (the plant simulator restarted at 0, a bag replayed again or in a loop):
+
+* the node clock (``use_sim_time``: ``/clock``) jumps back by more than ``CLOCK_JUMP_BACK_S``
+  (rclpy ``Clock.create_jump_callback``), or ROS time is activated/deactivated: every
+  time-dependent state -- estimator, inputs, sample histories, pending samples, latched input
+  faults -- is reset and the estimation starts afresh on the new stamps, exactly as a freshly
+  started node.  Unless the node's newest state is already on the new time base (its source's
+  restart was seen in the stamps first, see below): then nothing is reset twice.  A state stamp
+  belongs to the old base when it lies more than ``min(SOURCE_RESTART_S, (X - Y) / 2)`` after
+  the new time Y (X the time before the jump).  Until the clock passes X again, a sample stamped
+  that far ahead of the clock (and not after X) is a leftover of the old run still in a queue:
+  it is dropped and counted (``leftovers_dropped``).
+* a sample stamped more than ``SOURCE_RESTART_S`` before the previous one of its topic (its
+  source restarted, e.g. a simulator whose data arrive before its ``/clock``, or a source on
+  another clock) resets the same state and is then accepted; smaller backward steps stay the
+  out-of-order ERROR above.
+
+Each reset is a WARN in the ``time`` diagnostic ("simulated time went back from X s to Y s:
+estimator reset") for ``TIME_WARN_S`` of node time, then OK with the last event; values
+``jumps``, ``resets``, ``leftovers_dropped``.  No estimate is ever computed from samples of both
+time bases.
+
+Parameters are validated in a parameter callback (rejected with the reason, the old value
+kept); an accepted change rebuilds the estimator.
 A missing or invalid parameter file leaves the node up with an ERROR diagnostic.
 """
 
@@ -51,6 +75,8 @@ import math
 import sys
 
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import ClockChange, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -62,6 +88,14 @@ from lambda_virtual_sensor.config import RANGES, EstimatorConfig, validate_confi
 ESTIMATORS = ("four_input", "ntc_only")
 TRIGGERS = ("sample", "timer")
 _KELVIN = 273.15
+#: Backward jump of the node clock [s] that restarts the estimation: one 10 ms period of the graph.
+#: ``/clock`` from one source never steps back; any step back means its source started over.
+CLOCK_JUMP_BACK_S = 0.01
+#: A sample stamped more than this [s] before the previous one of its topic is a restart of its
+#: source (reset); a smaller step back is an out-of-order sample (ERROR, rejected).
+SOURCE_RESTART_S = 1.0
+#: How long [s, node clock] the ``time`` diagnostic stays WARN after a reset.
+TIME_WARN_S = 5.0
 
 
 class VirtualSensorNode(Node):
@@ -105,6 +139,9 @@ class VirtualSensorNode(Node):
         the callback is done (any estimate it made is published).
     joint_samples : dict of str to int
         ``received`` (accepted joint samples), ``merged`` and ``dropped`` (``sample`` trigger).
+    time_base : dict of str to int
+        ``jumps`` (backward clock jumps and ROS-time switches seen), ``resets`` (of the
+        time-dependent state, clock or stamps) and ``leftovers_dropped`` (see the module docstring).
     """
 
     def __init__(self, **kwargs):
@@ -146,6 +183,9 @@ class VirtualSensorNode(Node):
             t.name: 0 for t in (contract.JOINT_STATES, contract.INTAKE_PRESSURE, contract.INTAKE_TEMPERATURE)
         }
         self.joint_samples = {"received": 0, "merged": 0, "dropped": 0}
+        self.time_base = {"jumps": 0, "resets": 0, "leftovers_dropped": 0}
+        self._old_base: tuple[float, float] | None = None  # (margin, time before the jump) [s]
+        self._time_event: tuple[float, str] | None = None  # (node time, message) of the last reset
         self.create_subscription(
             contract.msg_class(contract.JOINT_STATES),
             contract.JOINT_STATES.name,
@@ -171,6 +211,15 @@ class VirtualSensorNode(Node):
         self._build()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._make_timer(float(self.get_parameter("publish_rate_hz").value))
+        self.diagnostics.set("time", OK, "no time jump", **self.time_base)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=None,
+                min_backward=Duration(nanoseconds=-round(CLOCK_JUMP_BACK_S * 1e9)),
+                on_clock_change=True,
+            ),
+            post_callback=self._on_time_jump,
+        )
         self.get_logger().info(f"virtual_sensor started (estimator {self.get_parameter('estimator').value})")
 
     # ------------------------------------------------------------------ configuration
@@ -251,6 +300,8 @@ class VirtualSensorNode(Node):
         if "trigger" in changes:  # samples pending for the old trigger are not estimated
             self._pending.clear()
             self._last_cycle_t = None
+            if self.estimator is not None:  # timer: node time, sample: stamps -- another time base
+                self.estimator.reset()
         if any(k in changes for k in ("estimator", "parameter_file", *RANGES)):
             self._build(changes)
         return SetParametersResult(successful=True)
@@ -262,6 +313,10 @@ class VirtualSensorNode(Node):
     def _store(self, topic: str, values: dict[str, float], stamp) -> float | None:
         """Keep the values of one message, or latch a fault for its topic (until a good one).
 
+        A stamp more than ``SOURCE_RESTART_S`` before the previous one of its topic resets the
+        time-dependent state first (the source restarted); a leftover of the run before a
+        backward clock jump is dropped.
+
         Returns the sample's stamp [s] when it was accepted, else None.
         """
         now = self._now()
@@ -272,8 +327,23 @@ class VirtualSensorNode(Node):
             if not math.isfinite(value):
                 self._faults[topic] = f"non-finite {name} = {value!r} on {topic}"
                 return None
+        if self._old_base is not None:
+            margin, t_before = self._old_base
+            if now + margin >= t_before:  # the new run has caught up: stamps no longer tell the bases apart
+                self._old_base = None
+            elif now + margin < t <= t_before + margin:
+                self.time_base["leftovers_dropped"] += 1
+                return None
+        for name in values:
             old = self._inputs.get(name)
             if old is not None and t < old[1]:
+                if old[1] - t > SOURCE_RESTART_S:
+                    self._reset_time_base(
+                        f"{topic} stamps went back from {old[1]:.3f} s to {t:.3f} s (more than "
+                        f"{SOURCE_RESTART_S:g} s: its source restarted): estimator reset"
+                    )
+                    self._old_base = None
+                    break
                 self._faults[topic] = f"out-of-order {topic}: stamp {t:.6f} s before the previous {old[1]:.6f} s"
                 return None
         self._faults.pop(topic, None)
@@ -283,6 +353,68 @@ class VirtualSensorNode(Node):
             if hist is not None:
                 hist.append((t, float(value)))
         return t
+
+    # ------------------------------------------------------------------ time base
+    def _on_time_jump(self, jump) -> None:
+        """Clock jump callback (backward jump, ROS time on/off): reset unless already on the new base."""
+        try:
+            now = self._now()
+            self.time_base["jumps"] += 1
+            if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
+                what = "activated" if jump.clock_change == ClockChange.ROS_TIME_ACTIVATED else "deactivated"
+                self._reset_time_base(f"ROS time {what}: time base changed (now {now:.3f} s): estimator reset")
+                return
+            before = now - jump.delta.nanoseconds * 1e-9
+            margin = min(SOURCE_RESTART_S, 0.5 * (before - now))
+            newest = self._newest_stamp()
+            text = f"simulated time went back from {before:.3f} s to {now:.3f} s"
+            if newest is not None and newest <= now + margin:  # a source restart was seen first
+                self._report_time_event(f"{text}: estimator already reset when the input stamps went back")
+                return
+            self._reset_time_base(f"{text}: estimator reset")
+            self._old_base = (margin, before)
+        except Exception as exc:  # never let a jump callback raise into rclpy's clock
+            self.get_logger().error(f"time jump handling failed: {exc}")
+
+    def _newest_stamp(self) -> float | None:
+        """Latest time [s] the time-dependent state refers to (None if there is none)."""
+        times = [v[1] for v in self._inputs.values()]
+        times += [h[-1][0] for h in self._hist.values() if h]
+        times += [p[0] for p in self._pending]
+        if self._last_cycle_t is not None:
+            times.append(self._last_cycle_t)
+        last = getattr(self.estimator, "_t", None)
+        if last is not None:
+            times.append(last)
+        return max(times, default=None)
+
+    def _reset_time_base(self, message: str) -> None:
+        """Forget every input, sample and estimator state of the old time base; WARN why."""
+        self._inputs.clear()
+        self._faults.clear()
+        self._pending.clear()
+        self._last_cycle_t = None
+        for hist in self._hist.values():
+            hist.clear()
+        if self.estimator is not None:
+            self.estimator.reset()
+        self.time_base["resets"] += 1
+        self._report_time_event(message)
+
+    def _report_time_event(self, message: str) -> None:
+        self._time_event = (self._now(), message)
+        self.diagnostics.set("time", WARN, message, **self.time_base)
+        self.diagnostics.publish()  # every event at once, also a second one at the same level
+        self.get_logger().warning(message)
+
+    def _report_time(self) -> None:
+        """Back to OK ``TIME_WARN_S`` after the last time event (the event stays in the message)."""
+        if self._time_event is None:
+            return
+        t, message = self._time_event
+        if self._now() - t >= TIME_WARN_S:
+            self._time_event = None
+            self.diagnostics.set("time", OK, f"no time jump for {TIME_WARN_S:g} s; last: {message}", **self.time_base)
 
     def _on_joints(self, msg) -> None:
         try:
@@ -438,7 +570,8 @@ class VirtualSensorNode(Node):
         if missing:
             self.diagnostics.set("estimate", STALE, f"waiting for inputs {missing}")
             return False
-        stale = {k: now - self._inputs[k][2] for k in self._required() if now - self._inputs[k][2] > timeout}
+        # a receive time ahead of the clock (received before a backward jump) is no evidence of freshness
+        stale = {k: now - self._inputs[k][2] for k in self._required() if abs(now - self._inputs[k][2]) > timeout}
         if stale:
             ages = ", ".join(f"{k} {a:.3f} s" for k, a in stale.items())
             self.diagnostics.set("estimate", STALE, f"stale inputs (age > {timeout} s): {ages}")
@@ -463,6 +596,7 @@ class VirtualSensorNode(Node):
 
     def _on_timer(self) -> None:
         self._report_samples()
+        self._report_time()
         if self._sample_mode():
             self._check_silence()  # the sample trigger computes on input; the timer only reports
             return
@@ -479,8 +613,8 @@ class VirtualSensorNode(Node):
     def _run_estimator(self, t: float, N_e: float, N_tc: float, p_im, T_e, T_im) -> None:
         """Feed one sample to the estimator and publish the estimate (or report why not)."""
         last_t = getattr(self.estimator, "_t", None)
-        if last_t is not None and t < last_t:  # clock jumped back (sim restart, bag loop): start over
-            self.estimator.reset()
+        if last_t is not None and t < last_t:  # timer trigger on a clock that stepped back unannounced
+            self._reset_time_base(f"node clock went back from {last_t:.3f} s to {t:.3f} s: estimator reset")
         est = self.estimator.update(t, N_e, N_tc, p_im, T_e, T_im)
         if not est.valid:
             self.diagnostics.set("estimate", ERROR, f"estimate invalid: {est.reason}")
@@ -500,6 +634,11 @@ class VirtualSensorNode(Node):
             est.reason or "ok",
             **{"lambda": f"{est.lambda_:.3f}", "eta_v": f"{est.eta_v:.3f}", "m_f": f"{est.m_f:.5f}"},
         )
+
+    def destroy_node(self):
+        """Unregister the clock jump callback, then destroy the node."""
+        self._jump_handle.unregister()
+        return super().destroy_node()
 
 
 def _is_num(v) -> bool:

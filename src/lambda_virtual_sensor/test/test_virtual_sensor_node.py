@@ -85,11 +85,12 @@ def test_node_gates_bad_inputs(ros):
     feed(0.5)
     assert ros.wait_for(lambda: node.diagnostics.get("estimate")[0] in (0, 1), 3.0)
 
-    # out-of-order stamps: ERROR, nothing published
-    stamp_s[0] -= 5.0
+    # out-of-order stamps (less than SOURCE_RESTART_S back; more is a restart of the source, see
+    # test_virtual_sensor_node_time_jump.py): ERROR, nothing published
+    stamp_s[0] -= 0.4
     feed(0.3)
     n0 = len(got)
-    stamp_s[0] -= 5.0
+    stamp_s[0] -= 0.4
     feed(0.3)
     assert len(got) <= n0 + 1
     lvl, msg, _ = node.diagnostics.get("estimate")
