@@ -264,8 +264,11 @@ class _Progress:
         except (TypeError, ValueError):
             return
         self.status = st
+        was_finished = self.finished.is_set()
         if st.get("finished") or st.get("state") in ("finished", "aborted"):
             self.finished.set()
+        if was_finished:
+            return  # the final line is out; the bridge repeats its status until the nodes stop
         now = time.monotonic()
         if now - self._last_print >= (0.5 if self._tty else 5.0) or self.finished.is_set():
             self._last_print = now
