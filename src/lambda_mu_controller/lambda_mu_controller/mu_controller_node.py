@@ -120,9 +120,7 @@ class MuControllerNode(LifecycleNode):
             contract.qos_profile(contract.EM_COMMAND),
         )
         ref_t = contract.LAMBDA_REFERENCE
-        self._ref_pub = self.create_publisher(
-            contract.msg_class(ref_t), ref_t.name, contract.qos_profile(ref_t)
-        )
+        self._ref_pub = self.create_publisher(contract.msg_class(ref_t), ref_t.name, contract.qos_profile(ref_t))
         self._torque_input: str | None = None
         self._torque_demand: float | None = None
         self._publish_reference = False
@@ -161,9 +159,7 @@ class MuControllerNode(LifecycleNode):
             if self._core is None:  # unconfigured: the full check runs at configure
                 return SetParametersResult(successful=True)
             candidate = self._values()
-            candidate.update(
-                {p.name: p.value for p in parameters if p.name in candidate or p.name in DEFAULTS}
-            )
+            candidate.update({p.name: p.value for p in parameters if p.name in candidate or p.name in DEFAULTS})
             params, reasons = load_params(candidate)
             if params is None:
                 return self._reject(reasons)
@@ -171,9 +167,7 @@ class MuControllerNode(LifecycleNode):
                 self._apply(params)
             except Exception as exc:  # e.g. a map file that vanished between check and load
                 return self._reject([f"cannot apply: {exc}"])
-            self.diagnostics.set(
-                "parameters", OK, "accepted parameter change", changed=[p.name for p in parameters]
-            )
+            self.diagnostics.set("parameters", OK, "accepted parameter change", changed=[p.name for p in parameters])
             return SetParametersResult(successful=True)
 
     def _reject(self, reasons: list[str]) -> SetParametersResult:
@@ -219,9 +213,7 @@ class MuControllerNode(LifecycleNode):
         self._publish_reference = params.reference_source != "topic"
         fb = contract.LAMBDA_VIRTUAL if params.feedback_topic == "virtual" else contract.EXHAUST_LAMBDA
         self._subs.append(
-            self.create_subscription(
-                contract.msg_class(fb), fb.name, self._on_feedback, contract.qos_profile(fb)
-            )
+            self.create_subscription(contract.msg_class(fb), fb.name, self._on_feedback, contract.qos_profile(fb))
         )
         if params.reference_source == "topic":
             ref = contract.LAMBDA_REFERENCE
