@@ -20,6 +20,20 @@ lower T_ice, raise λ_ref and ask for more assist. The λ_ref in use is publishe
 ``LAMBDA_REFERENCE`` (unless it comes from that topic). Output ``EM_COMMAND`` [V] and
 ``DIAGNOSTICS``.
 
+Time going backwards (``use_sim_time``: the plant simulator restarted, a bag replayed again or in
+a loop): a backward jump of the node clock by more than ``CLOCK_JUMP_BACK_S`` (rclpy
+``Clock.create_jump_callback``; also ROS time switched on/off; and, as a fallback, a control period
+whose clock reads that much before the previous one) restarts the controller as an activation
+does: the safe command 0 V at once (when active; no rate-limited ramp from a command of the old
+time base), controller state zero, the latest feedback, reference and torque demand forgotten
+(their receive times are on the old base), the recovery hold counted afresh, the period
+bookkeeping and the diagnostics' rate limiting restarted.  Control resumes once fresh feedback
+and reference have been valid for ``recovery_hold_s`` on the new time base, bumplessly from 0 V:
+the commands are those of a node activated at the jump.  The ``time`` diagnostic is WARN for
+``TIME_WARN_S`` ("simulated time went back from X s to Y s: controller reset ..."), then OK.
+The feedback (``std_msgs/Float64``) has no stamp, so a restarted source without a clock jump is
+not visible here; the virtual sensor handles its own.
+
 Parameter changes while *inactive*/*active* pass through ``add_on_set_parameters_callback``:
 the complete candidate set is validated and either rejected with the reasons (the running
 controller is kept) or accepted and swapped in bumplessly. While *unconfigured*, only
@@ -34,6 +48,8 @@ import threading
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import ClockChange, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 from lambda_common import contract
@@ -46,6 +62,12 @@ from lambda_mu_controller.reference_map import ReferenceSelector, load_reference
 __all__ = ["MuControllerNode", "main"]
 
 NODE_NAME = "mu_controller"
+
+#: Backward jump of the node clock [s] that restarts the controller: one 10 ms period of the graph
+#: (``/clock`` from one source never steps back; any step back means its source started over).
+CLOCK_JUMP_BACK_S = 0.01
+#: How long [s, node clock] the ``time`` diagnostic stays WARN after a restart.
+TIME_WARN_S = 5.0
 
 _DESCRIPTIONS = {
     "controller_type": "state_space | pi | none (none commands 0 V)",
@@ -136,8 +158,20 @@ class MuControllerNode(LifecycleNode):
         self._last_diag: tuple | None = None
         self._last_diag_t = -math.inf
         self.last_rejection: str = ""
+        self.time_jumps = 0  # backward clock jumps and ROS-time switches handled
+        self._time_event: tuple[float, str] | None = None  # (node time, message) of the last one
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.diagnostics.set("controller", OK, "unconfigured: waiting for configure")
+        self.diagnostics.set("time", OK, "no time jump", jumps=0)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=None,
+                min_backward=Duration(nanoseconds=-round(CLOCK_JUMP_BACK_S * 1e9)),
+                on_clock_change=True,
+            ),
+            post_callback=self._on_time_jump,
+        )
+        self._time_timer = self.create_timer(1.0, self._report_time)
         self.get_logger().info("mu_controller started (unconfigured)")
         if self.get_parameter("autostart").value is True:
             if self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
@@ -295,6 +329,11 @@ class MuControllerNode(LifecycleNode):
                 return
             now_ns = self.get_clock().now().nanoseconds
             period_ns = core.params.period_s * 1e9
+            if self._last_tick_ns is not None and now_ns < self._last_tick_ns - CLOCK_JUMP_BACK_S * 1e9:
+                # the clock stepped back without a jump callback (e.g. system time set back)
+                self._restart_time_base(
+                    f"node clock went back from {self._last_tick_ns * 1e-9:.3f} s to {now_ns * 1e-9:.3f} s"
+                )
             if self._last_tick_ns is not None:
                 gap = (now_ns - self._last_tick_ns) / period_ns
                 if gap > 1.5:
@@ -309,6 +348,58 @@ class MuControllerNode(LifecycleNode):
             if self._publish_reference and lam_ref is not None and math.isfinite(lam_ref):
                 self._ref_pub.publish(contract.msg_class(contract.LAMBDA_REFERENCE)(data=float(lam_ref)))
             self._report(core, t, lam, lam_ref, cmd)
+
+    # ------------------------------------------------------------------ time base
+    def _on_time_jump(self, jump) -> None:
+        """Clock jump callback: a backward jump or ROS time switched on/off restarts the controller."""
+        try:
+            with self._lock:
+                now = self._now_s()
+                if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
+                    what = "activated" if jump.clock_change == ClockChange.ROS_TIME_ACTIVATED else "deactivated"
+                    self._restart_time_base(f"ROS time {what}: time base changed (now {now:.3f} s)")
+                else:
+                    before = now - jump.delta.nanoseconds * 1e-9
+                    self._restart_time_base(f"simulated time went back from {before:.3f} s to {now:.3f} s")
+        except Exception as exc:  # never let a jump callback raise into rclpy's clock
+            self.get_logger().error(f"time jump handling failed: {exc}")
+
+    def _restart_time_base(self, what: str) -> None:
+        """Restart everything that depends on the node clock, as an activation does; WARN why."""
+        self.time_jumps += 1
+        core = self._core
+        if core is None:
+            message = f"{what}: nothing to reset (unconfigured)"
+        else:
+            core.safe_stop()  # 0 V, state zero, fresh data and the recovery hold needed to resume
+            self._feedback = (None, None)
+            self._torque_demand = None
+            ref = self._reference
+            if ref is not None:  # forget its samples (received on the old time base)
+                self._reference = ReferenceSelector(ref.source, ref.value, ref.ref_map)
+            self._last_tick_ns = None
+            self._last_diag, self._last_diag_t = None, -math.inf
+            if self._active:
+                self.publish_command(0.0)
+                message = (
+                    f"{what}: controller reset, command 0 V; control resumes after "
+                    f"{core.params.recovery_hold_s:g} s of valid feedback and reference on the new time base"
+                )
+            else:
+                message = f"{what}: controller reset (inactive)"
+        self._time_event = (self._now_s(), message)
+        self.diagnostics.set("time", WARN, message, jumps=self.time_jumps)
+        self.diagnostics.publish()  # every event at once, also a second one at the same level
+        self.get_logger().warning(message)
+
+    def _report_time(self) -> None:
+        """Back to OK ``TIME_WARN_S`` after the last time jump (the event stays in the message)."""
+        event = self._time_event
+        if event is not None and self._now_s() - event[0] >= TIME_WARN_S:
+            self._time_event = None
+            self.diagnostics.set(
+                "time", OK, f"no time jump for {TIME_WARN_S:g} s; last: {event[1]}", jumps=self.time_jumps
+            )
 
     def _report(self, core: ControllerCore, t: float, lam, lam_ref, cmd: float) -> None:
         st = core.status
@@ -426,6 +517,11 @@ class MuControllerNode(LifecycleNode):
     def missed_periods(self) -> int:
         """Periods missed since activation (gaps longer than 1.5 periods on the node clock)."""
         return self._missed
+
+    def destroy_node(self):
+        """Unregister the clock jump callback, then destroy the node."""
+        self._jump_handle.unregister()
+        return super().destroy_node()
 
 
 def _on_process_shutdown(node: MuControllerNode) -> None:
