@@ -87,9 +87,7 @@ class WaterbrakeBridgeNode(Node):
             f64, contract.ENGINE_SPEED_SETPOINT.name, contract.qos_profile(contract.ENGINE_SPEED_SETPOINT)
         )
         status = contract.WATERBRAKE_PROFILE_STATUS
-        self._pub_status = self.create_publisher(
-            contract.msg_class(status), status.name, contract.qos_profile(status)
-        )
+        self._pub_status = self.create_publisher(contract.msg_class(status), status.name, contract.qos_profile(status))
         self.create_subscription(
             contract.msg_class(contract.JOINT_STATES),
             contract.JOINT_STATES.name,
@@ -182,9 +180,7 @@ class WaterbrakeBridgeNode(Node):
                     return SetParametersResult(successful=False, reason=f"torque_curve_file: {exc}")
             if p.name == "profile_file":
                 if self.runner is not None and self.runner.state in (RUNNING, PAUSED):
-                    return SetParametersResult(
-                        successful=False, reason="a profile is running: abort it first"
-                    )
+                    return SetParametersResult(successful=False, reason="a profile is running: abort it first")
                 if p.value:
                     try:
                         self._load(p.value)
