@@ -5,6 +5,23 @@ publishes the torque set-point at ``publish_rate_hz`` while a profile runs (held
 finished, ramped down after an abort), reads the engine speed from the joint states for the
 propeller law, and reports progress on the profile-status topic (JSON) and in diagnostics.
 Services ``~/start`` (start or resume), ``~/pause``, ``~/abort`` (std_srvs/Trigger).
+
+Time going backwards (``use_sim_time``: the plant simulator restarted at 0, a bag replayed again
+or in a loop): on a backward jump of the node clock by more than ``CLOCK_JUMP_BACK_S`` (rclpy
+``Clock.create_jump_callback``; also ROS time switched on/off) the simulated test bed has started
+over, and the bridge does what a bridge started with it would do:
+
+* a *running* or *finished* profile starts again: from its beginning at the new time with
+  ``autostart`` (the simulated graph: the experiment runs again in step with the simulator; the
+  set-points equal those of a bridge started at the jump), else it goes back to *idle* (loaded,
+  nothing published) until ``~/start``;
+* a *paused* or *aborted* profile (an operator's decision) is kept: paused holds its set-point and
+  profile time (``~/start`` resumes there), an abort ramp goes on from the torque it had reached.
+
+The profile's clock is the node clock plus an offset that absorbs the jump, so it never runs
+backwards (an abort ramp would otherwise freeze until the clock passed the old time).  The latest
+engine speed is forgotten (received on the old time base).  WARN in the ``time`` diagnostic for
+``TIME_WARN_S`` ("simulated time went back from X s to Y s: profile ... restarted"), then OK.
 """
 
 from __future__ import annotations
@@ -15,6 +32,8 @@ import pathlib
 import sys
 
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import ClockChange, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -36,6 +55,12 @@ PARAMETERS = {
     "torque_curve_file": "",  # engine full-load curve YAML; "" = built-in assumed 3176B curve
     "autostart": False,  # start the profile as soon as it is loaded
 }
+
+#: Backward jump of the node clock [s] that counts as a restart of simulated time: one 10 ms period
+#: of the graph (``/clock`` from one source never steps back).
+CLOCK_JUMP_BACK_S = 0.01
+#: How long [s, node clock] the ``time`` diagnostic stays WARN after a jump.
+TIME_WARN_S = 5.0
 
 
 def resolve_profile_path(name: str) -> pathlib.Path:
@@ -74,8 +99,12 @@ class WaterbrakeBridgeNode(Node):
             self.declare_parameter(name, default)
         self.diagnostics = DiagnosticsPublisher(self)
         self.runner: ProfileRunner | None = None
-        self._omega: tuple[float, float] | None = None  # (rad/s, node time s)
+        self._omega: tuple[float, float] | None = None  # (rad/s, profile clock s)
         self._last_state = None
+        self._clock_offset = 0.0  # [s] profile clock = node clock + offset (absorbs backward jumps)
+        self._before_jump: float | None = None  # profile clock just before a jump [s]
+        self._time_event: tuple[float, str] | None = None  # (profile clock, message) of the last jump
+        self.time_jumps = 0
         f64 = contract.msg_class(contract.WATERBRAKE_TORQUE_SETPOINT)
         self._f64 = f64
         self._pub_sp = self.create_publisher(
@@ -121,6 +150,16 @@ class WaterbrakeBridgeNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._timer = self.create_timer(1.0 / float(self._p("publish_rate_hz")), self._tick)
         self._status_timer = self.create_timer(1.0 / float(self._p("status_rate_hz")), self._report)
+        self.diagnostics.set("time", OK, "no time jump", jumps=0)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=None,
+                min_backward=Duration(nanoseconds=-round(CLOCK_JUMP_BACK_S * 1e9)),
+                on_clock_change=True,
+            ),
+            pre_callback=self._on_pre_jump,
+            post_callback=self._on_time_jump,
+        )
         if self.runner is not None and self._p("autostart"):
             self.runner.start(self._now())
         self.get_logger().info(
@@ -132,8 +171,75 @@ class WaterbrakeBridgeNode(Node):
     def _p(self, name):
         return self.get_parameter(name).value
 
-    def _now(self) -> float:
+    def _node_now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def _now(self) -> float:
+        """Profile clock [s]: the node clock, continued across backward jumps."""
+        return self._node_now() + self._clock_offset
+
+    # ----------------------------------------------------------------- time jumps
+    def _on_pre_jump(self) -> None:
+        try:
+            self._before_jump = self._now()
+        except Exception:  # never raise into rclpy's clock
+            self._before_jump = None
+
+    def _on_time_jump(self, jump) -> None:
+        """Clock jump callback: simulated time went back (or ROS time switched on/off)."""
+        try:
+            node_now = self._node_now()
+            node_before = node_now - jump.delta.nanoseconds * 1e-9
+            if self._before_jump is not None:  # keep the profile clock continuous
+                self._clock_offset = self._before_jump - node_now
+            self._before_jump = None
+            if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
+                what = "activated" if jump.clock_change == ClockChange.ROS_TIME_ACTIVATED else "deactivated"
+                text = f"ROS time {what}: time base changed (now {node_now:.3f} s)"
+            else:
+                text = f"simulated time went back from {node_before:.3f} s to {node_now:.3f} s"
+            self._restart_time_base(text)
+        except Exception as exc:  # never let a jump callback raise into rclpy's clock
+            self.get_logger().error(f"time jump handling failed: {exc}")
+
+    def _restart_time_base(self, text: str) -> None:
+        """Do with the profile what a bridge started at the new time would do (module docstring)."""
+        self.time_jumps += 1
+        self._omega = None  # received on the old time base
+        now = self._now()
+        runner = self.runner
+        if runner is None:
+            what = "no profile loaded"
+        elif runner.state in (RUNNING, FINISHED):
+            was = f"{runner.state} at t = {runner.profile_time(now):.2f} s"
+            self.runner = ProfileRunner(runner.profile, runner.abort_torque, runner.abort_rate, runner.limits)
+            self._last_state = None
+            if self._p("autostart"):
+                self.runner.start(now)
+                what = f"profile {runner.profile.name} restarted from its beginning (was {was})"
+            else:
+                what = f"profile {runner.profile.name} back to idle, start it with ~/start (was {was})"
+        elif runner.state == PAUSED:
+            what = f"profile {runner.profile.name} stays paused at t = {runner.profile_time(now):.2f} s"
+        elif runner.state == ABORTED:
+            what = f"profile {runner.profile.name} aborted: the ramp to {runner.abort_torque:g} N*m goes on"
+        else:
+            what = f"profile {runner.profile.name} idle"
+        message = f"{text}: {what}"
+        self._time_event = (now, message)
+        self.diagnostics.set("time", WARN, message, jumps=self.time_jumps)
+        self.diagnostics.publish()  # every event at once, also a second one at the same level
+        self.get_logger().warning(message)
+        self._report()
+
+    def _report_time(self) -> None:
+        """Back to OK ``TIME_WARN_S`` after the last jump (the event stays in the message)."""
+        event = self._time_event
+        if event is not None and self._now() - event[0] >= TIME_WARN_S:
+            self._time_event = None
+            self.diagnostics.set(
+                "time", OK, f"no time jump for {TIME_WARN_S:g} s; last: {event[1]}", jumps=self.time_jumps
+            )
 
     def _load(self, name: str) -> None:
         profile = load_profile(resolve_profile_path(name), curve=self._curve)
@@ -235,6 +341,7 @@ class WaterbrakeBridgeNode(Node):
             self._report()
 
     def _report(self) -> None:
+        self._report_time()
         runner = self.runner
         if runner is None:
             return
@@ -254,6 +361,11 @@ class WaterbrakeBridgeNode(Node):
             self.diagnostics.set("profile", OK, f"{runner.profile.name} loaded, idle", **d)
         else:
             self.diagnostics.set("profile", OK, text, **d)
+
+    def destroy_node(self):
+        """Unregister the clock jump callback, then destroy the node."""
+        self._jump_handle.unregister()
+        return super().destroy_node()
 
 
 def main(args=None) -> int:
