@@ -29,6 +29,14 @@ queue_depth : int
 
 Diagnostics: component ``recorder`` with ``received``, ``written``,
 ``not_written``, ``lost`` (DDS message-lost events), ``topics``, ``bag``, ``files``.
+
+Time going backwards (``use_sim_time``: the plant simulator restarted, a bag replayed
+again or in a loop; also ROS time switched on/off): the log time is the node clock, and
+a bag is read and replayed in log-time order, so one bag holding both time bases would
+interleave the two runs.  On a backward jump of more than ``CLOCK_JUMP_BACK_S`` (rclpy
+``Clock.create_jump_callback``) the bag is closed and recording goes on at once in a new
+bag (``output_dir`` with the usual ``_YYYYmmdd-HHMMSS`` suffix, ``_2``, ``_3``... if taken):
+one time base per bag.  WARN in the ``time`` diagnostic naming both bags.
 """
 
 from __future__ import annotations
@@ -39,6 +47,8 @@ import time
 from pathlib import Path
 
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import ClockChange, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from lambda_common import contract
@@ -51,6 +61,9 @@ __all__ = ["RecorderNode", "main", "DEFAULT_EXCLUDE"]
 
 #: Graph infrastructure topics not recorded unless listed explicitly.
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
+
+#: Backward jump of the node clock [s] that starts a new bag (one 10 ms period of the graph).
+CLOCK_JUMP_BACK_S = 0.01
 
 
 class RecorderNode(Node):
@@ -96,6 +109,14 @@ class RecorderNode(Node):
             self._problem = "cannot record, invalid parameters: " + "; ".join(reasons)
             self.get_logger().error(self._problem)
         self.discover()
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=None,
+                min_backward=Duration(nanoseconds=-round(CLOCK_JUMP_BACK_S * 1e9)),
+                on_clock_change=True,
+            ),
+            post_callback=self._on_time_jump,
+        )
         self.get_logger().info(f"recorder started ({self.status_line()})")
 
     # -- parameters
@@ -166,7 +187,10 @@ class RecorderNode(Node):
                 return None
             path = Path(output_dir).expanduser()
             if path.exists():
-                path = path.with_name(f"{path.name}_{time.strftime('%Y%m%d-%H%M%S')}")
+                stem = f"{path.name}_{time.strftime('%Y%m%d-%H%M%S')}"
+                path, k = path.with_name(stem), 2
+                while path.exists():  # several bags in one second (time jumps)
+                    path, k = path.with_name(f"{stem}_{k}"), k + 1
             try:
                 path.parent.mkdir(parents=True, exist_ok=True)
                 self._bag = BagWriter(
@@ -205,6 +229,26 @@ class RecorderNode(Node):
             self.get_logger().info(f"bag {bag.path} closed: {bag.written} messages")
             self._closed_summary = (str(bag.path), bag.written)
             return info
+
+    def _on_time_jump(self, jump) -> None:
+        """Clock jump callback: continue in a new bag so that each bag has one time base."""
+        try:
+            now = self.get_clock().now().nanoseconds * 1e-9
+            if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
+                what = "activated" if jump.clock_change == ClockChange.ROS_TIME_ACTIVATED else "deactivated"
+                text = f"ROS time {what} (now {now:.3f} s)"
+            else:
+                text = f"time went back from {now - jump.delta.nanoseconds * 1e-9:.3f} s to {now:.3f} s"
+            with self._lock:
+                old = self.bag_path
+                if old is None:
+                    return
+                new = self.open_bag(self._p("output_dir"))
+            message = f"{text}: bag {old} closed, recording goes on in {new} (one time base per bag)"
+            self.diagnostics.set("time", WARN, message)
+            self.get_logger().warning(message)
+        except Exception as exc:  # never let a jump callback raise into rclpy's clock
+            self.get_logger().error(f"time jump handling failed: {exc}")
 
     def _register(self, topic: str, msgtype: str) -> None:
         if self._bag is None:
@@ -390,6 +434,7 @@ class RecorderNode(Node):
 
     def destroy_node(self):
         """Finalise the bag, then destroy the node."""
+        self._jump_handle.unregister()
         try:
             self.close_bag()
         except Exception as exc:
