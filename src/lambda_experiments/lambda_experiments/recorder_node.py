@@ -33,7 +33,7 @@ Diagnostics: component ``recorder`` with ``received``, ``written``,
 Time going backwards (``use_sim_time``: the plant simulator restarted, a bag replayed
 again or in a loop; also ROS time switched on/off): the log time is the node clock, and
 a bag is read and replayed in log-time order, so one bag holding both time bases would
-interleave the two runs.  On a backward jump of more than ``CLOCK_JUMP_BACK_S`` (rclpy
+interleave the two runs.  On a backward jump of more than 10 ms (``lambda_common.time_jump``; rclpy
 ``Clock.create_jump_callback``) the bag is closed and recording goes on at once in a new
 bag (``output_dir`` with the usual ``_YYYYmmdd-HHMMSS`` suffix, ``_2``, ``_3``... if taken):
 one time base per bag.  WARN in the ``time`` diagnostic naming both bags.
@@ -47,13 +47,12 @@ import time
 from pathlib import Path
 
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import ClockChange, JumpThreshold
-from rclpy.duration import Duration
 from rclpy.node import Node
 
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
+from lambda_common.time_jump import watch_backward_jumps
 from lambda_experiments.bag_writer import BagWriter
 from lambda_experiments.qos_convert import recording_qos, to_rosbags_qos
 
@@ -61,9 +60,6 @@ __all__ = ["RecorderNode", "main", "DEFAULT_EXCLUDE"]
 
 #: Graph infrastructure topics not recorded unless listed explicitly.
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
-
-#: Backward jump of the node clock [s] that starts a new bag (one 10 ms period of the graph).
-CLOCK_JUMP_BACK_S = 0.01
 
 
 class RecorderNode(Node):
@@ -109,14 +105,7 @@ class RecorderNode(Node):
             self._problem = "cannot record, invalid parameters: " + "; ".join(reasons)
             self.get_logger().error(self._problem)
         self.discover()
-        self._jump_handle = self.get_clock().create_jump_callback(
-            JumpThreshold(
-                min_forward=None,
-                min_backward=Duration(nanoseconds=-round(CLOCK_JUMP_BACK_S * 1e9)),
-                on_clock_change=True,
-            ),
-            post_callback=self._on_time_jump,
-        )
+        self._jump_handle = watch_backward_jumps(self, self._on_time_jump)
         self.get_logger().info(f"recorder started ({self.status_line()})")
 
     # -- parameters
@@ -230,25 +219,16 @@ class RecorderNode(Node):
             self._closed_summary = (str(bag.path), bag.written)
             return info
 
-    def _on_time_jump(self, jump) -> None:
-        """Clock jump callback: continue in a new bag so that each bag has one time base."""
-        try:
-            now = self.get_clock().now().nanoseconds * 1e-9
-            if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
-                what = "activated" if jump.clock_change == ClockChange.ROS_TIME_ACTIVATED else "deactivated"
-                text = f"ROS time {what} (now {now:.3f} s)"
-            else:
-                text = f"time went back from {now - jump.delta.nanoseconds * 1e-9:.3f} s to {now:.3f} s"
-            with self._lock:
-                old = self.bag_path
-                if old is None:
-                    return
-                new = self.open_bag(self._p("output_dir"))
-            message = f"{text}: bag {old} closed, recording goes on in {new} (one time base per bag)"
-            self.diagnostics.set("time", WARN, message)
-            self.get_logger().warning(message)
-        except Exception as exc:  # never let a jump callback raise into rclpy's clock
-            self.get_logger().error(f"time jump handling failed: {exc}")
+    def _on_time_jump(self, _before, _now, text: str) -> None:
+        """Clock jump (lambda_common.time_jump): continue in a new bag so that each bag has one time base."""
+        with self._lock:
+            old = self.bag_path
+            if old is None:
+                return
+            new = self.open_bag(self._p("output_dir"))
+        message = f"{text}: bag {old} closed, recording goes on in {new} (one time base per bag)"
+        self.diagnostics.set("time", WARN, message)
+        self.get_logger().warning(message)
 
     def _register(self, topic: str, msgtype: str) -> None:
         if self._bag is None:

@@ -60,7 +60,7 @@ def test_backward_clock_jump_continues_in_a_new_bag(ros, tmp_path):
             pub.publish(F64(data=v))
             assert ros.wait_for(lambda n=n: rec.written > n, 5.0)
     level, message, _ = rec.diagnostics.get("time")
-    assert level == WARN and message.startswith("time went back from 0.250 s to 0.100 s: bag ")
+    assert level == WARN and message.startswith("simulated time went back from 0.250 s to 0.100 s: bag ")
     rec.close_bag()
     # three bags (a _2 suffix when two open within one wall-clock second), each one run, rising log times
     assert bags[0] == out and len(set(bags)) == 3 and all(b.parent == out.parent for b in bags)

@@ -48,13 +48,12 @@ import threading
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.clock import ClockChange, JumpThreshold
-from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
+from lambda_common.time_jump import CLOCK_JUMP_BACK_S, TIME_WARN_S, watch_backward_jumps
 from lambda_mu_controller.controller_core import ControllerCore
 from lambda_mu_controller.controller_params import DEFAULTS, ControllerParams, load_params
 from lambda_mu_controller.reference_map import ReferenceSelector, load_reference_map
@@ -62,12 +61,6 @@ from lambda_mu_controller.reference_map import ReferenceSelector, load_reference
 __all__ = ["MuControllerNode", "main"]
 
 NODE_NAME = "mu_controller"
-
-#: Backward jump of the node clock [s] that restarts the controller: one 10 ms period of the graph
-#: (``/clock`` from one source never steps back; any step back means its source started over).
-CLOCK_JUMP_BACK_S = 0.01
-#: How long [s, node clock] the ``time`` diagnostic stays WARN after a restart.
-TIME_WARN_S = 5.0
 
 _DESCRIPTIONS = {
     "controller_type": "state_space | pi | none (none commands 0 V)",
@@ -163,14 +156,7 @@ class MuControllerNode(LifecycleNode):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.diagnostics.set("controller", OK, "unconfigured: waiting for configure")
         self.diagnostics.set("time", OK, "no time jump", jumps=0)
-        self._jump_handle = self.get_clock().create_jump_callback(
-            JumpThreshold(
-                min_forward=None,
-                min_backward=Duration(nanoseconds=-round(CLOCK_JUMP_BACK_S * 1e9)),
-                on_clock_change=True,
-            ),
-            post_callback=self._on_time_jump,
-        )
+        self._jump_handle = watch_backward_jumps(self, self._on_time_jump, now=self._now_s)
         self._time_timer = self.create_timer(1.0, self._report_time)
         self.get_logger().info("mu_controller started (unconfigured)")
         if self.get_parameter("autostart").value is True:
@@ -350,19 +336,10 @@ class MuControllerNode(LifecycleNode):
             self._report(core, t, lam, lam_ref, cmd)
 
     # ------------------------------------------------------------------ time base
-    def _on_time_jump(self, jump) -> None:
-        """Clock jump callback: a backward jump or ROS time switched on/off restarts the controller."""
-        try:
-            with self._lock:
-                now = self._now_s()
-                if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
-                    what = "activated" if jump.clock_change == ClockChange.ROS_TIME_ACTIVATED else "deactivated"
-                    self._restart_time_base(f"ROS time {what}: time base changed (now {now:.3f} s)")
-                else:
-                    before = now - jump.delta.nanoseconds * 1e-9
-                    self._restart_time_base(f"simulated time went back from {before:.3f} s to {now:.3f} s")
-        except Exception as exc:  # never let a jump callback raise into rclpy's clock
-            self.get_logger().error(f"time jump handling failed: {exc}")
+    def _on_time_jump(self, _before, _now, text: str) -> None:
+        """Clock jump (lambda_common.time_jump): a backward jump or ROS time on/off restarts the controller."""
+        with self._lock:
+            self._restart_time_base(text)
 
     def _restart_time_base(self, what: str) -> None:
         """Restart everything that depends on the node clock, as an activation does; WARN why."""

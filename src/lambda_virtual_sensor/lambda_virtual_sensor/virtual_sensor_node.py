@@ -43,7 +43,7 @@ sample (ERROR) publishes nothing; the reason is in the ``estimate`` diagnostic.
 
 Time going backwards (the plant simulator restarted at 0, a bag replayed again or in a loop):
 
-* the node clock (``use_sim_time``: ``/clock``) jumps back by more than ``CLOCK_JUMP_BACK_S``
+* the node clock (``use_sim_time``: ``/clock``) jumps back by more than ``lambda_common.time_jump.CLOCK_JUMP_BACK_S``
   (rclpy ``Clock.create_jump_callback``), or ROS time is activated/deactivated: every
   time-dependent state -- estimator, inputs, sample histories, pending samples, latched input
   faults -- is reset and the estimation starts afresh on the new stamps, exactly as a freshly
@@ -75,27 +75,21 @@ import math
 import sys
 
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import ClockChange, JumpThreshold
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, STALE, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
+from lambda_common.time_jump import TIME_WARN_S, watch_backward_jumps
 from lambda_virtual_sensor.config import RANGES, EstimatorConfig, validate_config
 
 ESTIMATORS = ("four_input", "ntc_only")
 TRIGGERS = ("sample", "timer")
 _KELVIN = 273.15
-#: Backward jump of the node clock [s] that restarts the estimation: one 10 ms period of the graph.
-#: ``/clock`` from one source never steps back; any step back means its source started over.
-CLOCK_JUMP_BACK_S = 0.01
 #: A sample stamped more than this [s] before the previous one of its topic is a restart of its
 #: source (reset); a smaller step back is an out-of-order sample (ERROR, rejected).
 SOURCE_RESTART_S = 1.0
-#: How long [s, node clock] the ``time`` diagnostic stays WARN after a reset.
-TIME_WARN_S = 5.0
 
 
 class VirtualSensorNode(Node):
@@ -212,14 +206,7 @@ class VirtualSensorNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._make_timer(float(self.get_parameter("publish_rate_hz").value))
         self.diagnostics.set("time", OK, "no time jump", **self.time_base)
-        self._jump_handle = self.get_clock().create_jump_callback(
-            JumpThreshold(
-                min_forward=None,
-                min_backward=Duration(nanoseconds=-round(CLOCK_JUMP_BACK_S * 1e9)),
-                on_clock_change=True,
-            ),
-            post_callback=self._on_time_jump,
-        )
+        self._jump_handle = watch_backward_jumps(self, self._on_time_jump, now=self._now)
         self.get_logger().info(f"virtual_sensor started (estimator {self.get_parameter('estimator').value})")
 
     # ------------------------------------------------------------------ configuration
@@ -355,26 +342,19 @@ class VirtualSensorNode(Node):
         return t
 
     # ------------------------------------------------------------------ time base
-    def _on_time_jump(self, jump) -> None:
-        """Clock jump callback (backward jump, ROS time on/off): reset unless already on the new base."""
-        try:
-            now = self._now()
-            self.time_base["jumps"] += 1
-            if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
-                what = "activated" if jump.clock_change == ClockChange.ROS_TIME_ACTIVATED else "deactivated"
-                self._reset_time_base(f"ROS time {what}: time base changed (now {now:.3f} s): estimator reset")
-                return
-            before = now - jump.delta.nanoseconds * 1e-9
-            margin = min(SOURCE_RESTART_S, 0.5 * (before - now))
-            newest = self._newest_stamp()
-            text = f"simulated time went back from {before:.3f} s to {now:.3f} s"
-            if newest is not None and newest <= now + margin:  # a source restart was seen first
-                self._report_time_event(f"{text}: estimator already reset when the input stamps went back")
-                return
+    def _on_time_jump(self, before: float | None, now: float, text: str) -> None:
+        """Clock jump (lambda_common.time_jump): reset unless the state is on the new base already."""
+        self.time_base["jumps"] += 1
+        if before is None:  # ROS time switched on or off
             self._reset_time_base(f"{text}: estimator reset")
-            self._old_base = (margin, before)
-        except Exception as exc:  # never let a jump callback raise into rclpy's clock
-            self.get_logger().error(f"time jump handling failed: {exc}")
+            return
+        margin = min(SOURCE_RESTART_S, 0.5 * (before - now))
+        newest = self._newest_stamp()
+        if newest is not None and newest <= now + margin:  # a source restart was seen first
+            self._report_time_event(f"{text}: estimator already reset when the input stamps went back")
+            return
+        self._reset_time_base(f"{text}: estimator reset")
+        self._old_base = (margin, before)
 
     def _newest_stamp(self) -> float | None:
         """Latest time [s] the time-dependent state refers to (None if there is none)."""

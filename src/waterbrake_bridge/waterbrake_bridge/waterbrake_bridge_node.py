@@ -7,9 +7,10 @@ propeller law, and reports progress on the profile-status topic (JSON) and in di
 Services ``~/start`` (start or resume), ``~/pause``, ``~/abort`` (std_srvs/Trigger).
 
 Time going backwards (``use_sim_time``: the plant simulator restarted at 0, a bag replayed again
-or in a loop): on a backward jump of the node clock by more than ``CLOCK_JUMP_BACK_S`` (rclpy
-``Clock.create_jump_callback``; also ROS time switched on/off) the simulated test bed has started
-over, and the bridge does what a bridge started with it would do:
+or in a loop): on a backward jump of the node clock by more than
+``lambda_common.time_jump.CLOCK_JUMP_BACK_S`` (rclpy ``Clock.create_jump_callback``; also ROS
+time switched on/off) the simulated test bed has started over, and the bridge does what a bridge
+started with it would do:
 
 * a *running* or *finished* profile starts again: from its beginning at the new time with
   ``autostart`` (the simulated graph: the experiment runs again in step with the simulator; the
@@ -32,14 +33,13 @@ import pathlib
 import sys
 
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import ClockChange, JumpThreshold
-from rclpy.duration import Duration
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
+from lambda_common.time_jump import TIME_WARN_S, watch_backward_jumps
 from waterbrake_bridge.limits import default_torque_curve, load_torque_curve
 from waterbrake_bridge.loader import ProfileError, load_profile
 from waterbrake_bridge.runner import ABORTED, FINISHED, IDLE, PAUSED, RUNNING, ProfileRunner
@@ -55,12 +55,6 @@ PARAMETERS = {
     "torque_curve_file": "",  # engine full-load curve YAML; "" = built-in assumed 3176B curve
     "autostart": False,  # start the profile as soon as it is loaded
 }
-
-#: Backward jump of the node clock [s] that counts as a restart of simulated time: one 10 ms period
-#: of the graph (``/clock`` from one source never steps back).
-CLOCK_JUMP_BACK_S = 0.01
-#: How long [s, node clock] the ``time`` diagnostic stays WARN after a jump.
-TIME_WARN_S = 5.0
 
 
 def resolve_profile_path(name: str) -> pathlib.Path:
@@ -151,15 +145,7 @@ class WaterbrakeBridgeNode(Node):
         self._timer = self.create_timer(1.0 / float(self._p("publish_rate_hz")), self._tick)
         self._status_timer = self.create_timer(1.0 / float(self._p("status_rate_hz")), self._report)
         self.diagnostics.set("time", OK, "no time jump", jumps=0)
-        self._jump_handle = self.get_clock().create_jump_callback(
-            JumpThreshold(
-                min_forward=None,
-                min_backward=Duration(nanoseconds=-round(CLOCK_JUMP_BACK_S * 1e9)),
-                on_clock_change=True,
-            ),
-            pre_callback=self._on_pre_jump,
-            post_callback=self._on_time_jump,
-        )
+        self._jump_handle = watch_backward_jumps(self, self._on_time_jump, pre_callback=self._on_pre_jump)
         if self.runner is not None and self._p("autostart"):
             self.runner.start(self._now())
         self.get_logger().info(
@@ -185,22 +171,12 @@ class WaterbrakeBridgeNode(Node):
         except Exception:  # never raise into rclpy's clock
             self._before_jump = None
 
-    def _on_time_jump(self, jump) -> None:
-        """Clock jump callback: simulated time went back (or ROS time switched on/off)."""
-        try:
-            node_now = self._node_now()
-            node_before = node_now - jump.delta.nanoseconds * 1e-9
-            if self._before_jump is not None:  # keep the profile clock continuous
-                self._clock_offset = self._before_jump - node_now
-            self._before_jump = None
-            if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
-                what = "activated" if jump.clock_change == ClockChange.ROS_TIME_ACTIVATED else "deactivated"
-                text = f"ROS time {what}: time base changed (now {node_now:.3f} s)"
-            else:
-                text = f"simulated time went back from {node_before:.3f} s to {node_now:.3f} s"
-            self._restart_time_base(text)
-        except Exception as exc:  # never let a jump callback raise into rclpy's clock
-            self.get_logger().error(f"time jump handling failed: {exc}")
+    def _on_time_jump(self, _before, node_now: float, text: str) -> None:
+        """Clock jump (lambda_common.time_jump): simulated time went back, or ROS time switched on/off."""
+        if self._before_jump is not None:  # keep the profile clock continuous
+            self._clock_offset = self._before_jump - node_now
+        self._before_jump = None
+        self._restart_time_base(text)
 
     def _restart_time_base(self, text: str) -> None:
         """Do with the profile what a bridge started at the new time would do (module docstring)."""
