@@ -4,15 +4,15 @@ rosbag2_bagfile_information:
   custom_data:
     recorder: /recorder
   duration:
-    nanoseconds: 134700000000
+    nanoseconds: 134220000000
   files:
   - duration:
-      nanoseconds: 134700000000
-    message_count: 74069
+      nanoseconds: 134220000000
+    message_count: 73761
     path: baseline_bag_0.mcap
     starting_time:
       nanoseconds_since_epoch: 20000000
-  message_count: 74069
+  message_count: 73761
   relative_file_paths:
   - baseline_bag_0.mcap
   ros_distro: rosbags
@@ -21,80 +21,80 @@ rosbag2_bagfile_information:
   storage_identifier: mcap
   topics_with_message_count:
   - topic_metadata:
+      name: /sim/lambda_cylinder
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: std_msgs/msg/Float64
+      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
+    message_count: 6712
+  - topic_metadata:
       name: /testbed/joint_states
       offered_qos_profiles: []
       serialization_format: cdr
       type: sensor_msgs/msg/JointState
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 6736
+    message_count: 6712
   - topic_metadata:
       name: /testbed/intake/pressure
       offered_qos_profiles: []
       serialization_format: cdr
       type: sensor_msgs/msg/FluidPressure
       type_description_hash: RIHS01_22dfb2b145a0bd5a31a1ac3882a1b32148b51d9b2f3bab250290d66f3595bc32
-    message_count: 6736
+    message_count: 6712
   - topic_metadata:
       name: /testbed/exhaust/lambda
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6736
+    message_count: 6712
   - topic_metadata:
       name: /testbed/exhaust/nox
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6736
+    message_count: 6712
   - topic_metadata:
       name: /testbed/exhaust/opacity
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6736
+    message_count: 6712
   - topic_metadata:
       name: /testbed/waterbrake/torque
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6736
-  - topic_metadata:
-      name: /sim/lambda_cylinder
-      offered_qos_profiles: []
-      serialization_format: cdr
-      type: std_msgs/msg/Float64
-      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6736
+    message_count: 6712
   - topic_metadata:
       name: /testbed/waterbrake/torque_setpoint
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6728
+    message_count: 6693
   - topic_metadata:
       name: /testbed/em/command
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6728
+    message_count: 6687
   - topic_metadata:
       name: /lambda/virtual
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6736
+    message_count: 6712
   - topic_metadata:
       name: /lambda/reference
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6725
+    message_count: 6685
   version: 9

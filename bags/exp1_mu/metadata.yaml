@@ -4,15 +4,15 @@ rosbag2_bagfile_information:
   custom_data:
     recorder: /recorder
   duration:
-    nanoseconds: 134660000000
+    nanoseconds: 134760000000
   files:
   - duration:
-      nanoseconds: 134660000000
-    message_count: 74027
+      nanoseconds: 134760000000
+    message_count: 74049
     path: bag_0.mcap
     starting_time:
       nanoseconds_since_epoch: 20000000
-  message_count: 74027
+  message_count: 74049
   relative_file_paths:
   - bag_0.mcap
   ros_distro: rosbags
@@ -21,80 +21,95 @@ rosbag2_bagfile_information:
   storage_identifier: mcap
   topics_with_message_count:
   - topic_metadata:
+      name: /sim/lambda_cylinder
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: std_msgs/msg/Float64
+      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
+    message_count: 6739
+  - topic_metadata:
       name: /testbed/joint_states
       offered_qos_profiles: []
       serialization_format: cdr
       type: sensor_msgs/msg/JointState
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 6734
+    message_count: 6739
   - topic_metadata:
       name: /testbed/intake/pressure
       offered_qos_profiles: []
       serialization_format: cdr
       type: sensor_msgs/msg/FluidPressure
       type_description_hash: RIHS01_22dfb2b145a0bd5a31a1ac3882a1b32148b51d9b2f3bab250290d66f3595bc32
-    message_count: 6734
+    message_count: 6739
   - topic_metadata:
       name: /testbed/exhaust/lambda
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6734
+    message_count: 6739
   - topic_metadata:
       name: /testbed/exhaust/nox
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6734
+    message_count: 6739
   - topic_metadata:
       name: /testbed/exhaust/opacity
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6734
+    message_count: 6739
   - topic_metadata:
       name: /testbed/waterbrake/torque
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6734
+    message_count: 6739
   - topic_metadata:
       name: /testbed/waterbrake/torque_setpoint
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6720
-  - topic_metadata:
-      name: /sim/lambda_cylinder
-      offered_qos_profiles: []
-      serialization_format: cdr
-      type: std_msgs/msg/Float64
-      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6734
+    message_count: 6721
   - topic_metadata:
       name: /testbed/em/command
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6719
-  - topic_metadata:
-      name: /lambda/virtual
-      offered_qos_profiles: []
-      serialization_format: cdr
-      type: std_msgs/msg/Float64
-      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6734
+    message_count: 6716
   - topic_metadata:
       name: /lambda/reference
       offered_qos_profiles: []
       serialization_format: cdr
       type: std_msgs/msg/Float64
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 6716
+    message_count: 6713
+  - topic_metadata:
+      name: /lambda/virtual
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/Float64
+      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
+    message_count: 6726
   version: 9

@@ -5,7 +5,10 @@ treated the same), optionally against an ICE-only baseline run of the same profi
 
 * steps are the changes of the water-brake set-point; for each, over the window from the step to
   the next one (at most ``window_s``): the minimum λ, the λ deficit ∫ max(0, λ_ref − λ) dt, the
-  peak |command|, the NOx and opacity peaks;
+  peak |command|, the NOx and opacity peaks.  λ_ref is the controlled run's ``/lambda/reference``
+  held per plateau from each run's own set-point steps (both runs' deficits against the same
+  values, blind to the log-time offset between two recordings); the deficit reduction against the
+  baseline is given for load increases (on a reduction λ rises: lean, no emission concern);
 * per plateau of the set-point, the settled N_tc and p_im and — when the static model of
   :mod:`lambda_model.static` is available — their errors against it;
 * PNG plots equivalent to the thesis' Figs. 7.1 (torques of ICE, EM and brake), 7.2/7.7 (λ virtual
@@ -278,8 +281,42 @@ def plateau_states(run: RunSeries, use_static_model: bool = True) -> list[dict]:
     return rows
 
 
+def _reference_on_steps_of(run: RunSeries, other: RunSeries) -> tuple[np.ndarray, np.ndarray]:
+    """Return the λ_ref of ``run`` re-timed to the set-point steps of ``other`` (the same profile).
+
+    Each plateau's value (median of ``run``'s λ_ref from 0.5 s after its step to the next one) is
+    held from ``other``'s own step.  The two recordings log the same step tens of ms apart (log
+    time on a loaded machine); λ_ref copied with ``run``'s times would charge that offset to the
+    other run's deficit.  Falls back to the copy when the step sequences differ.
+    """
+    t_ref, y_ref = run.t["lambda_ref"], run.y["lambda_ref"]
+    mine, theirs = step_times(run), step_times(other)
+    same = len(mine) == len(theirs) and all(abs(a[2] - b[2]) < 1e-6 for a, b in zip(mine, theirs, strict=False))
+    if not mine or not same:
+        return t_ref, y_ref
+    edges = [-math.inf] + [s[0] for s in mine] + [math.inf]
+    values = []
+    for k in range(len(edges) - 1):
+        lo = edges[k] + (0.5 if k else 0.0)
+        m = (t_ref >= lo) & (t_ref < edges[k + 1])
+        values.append(float(np.median(y_ref[m])) if m.any() else math.nan)
+    if not all(math.isfinite(v) for v in values):
+        return t_ref, y_ref
+    t0 = min(float(np.min(v)) for v in other.t.values() if len(v))
+    return np.array([t0] + [s[0] for s in theirs]), np.array(values)
+
+
 def summarise(run: RunSeries, baseline: RunSeries | None = None, window_s: float = 10.0) -> dict:
-    """Summary of a run (and its ICE-only baseline) as a JSON-ready dict."""
+    """Summary of a run (and its ICE-only baseline) as a JSON-ready dict.
+
+    The λ deficits of both runs are taken against the controlled run's λ_ref held per plateau from
+    each run's own set-point steps (:func:`_reference_on_steps_of`), so that the log-time jitter of
+    the recordings does not enter the comparison.
+    """
+    recorded = run  # its lambda_ref as logged
+    if run.has("lambda_ref"):
+        t_ref, y_ref = _reference_on_steps_of(recorded, run)
+        run = RunSeries({**run.t, "lambda_ref": t_ref}, {**run.y, "lambda_ref": y_ref})
     steps = step_figures(run, window_s)
     out = {
         "lambda_source": steps[0].lambda_source if steps else None,
@@ -291,12 +328,10 @@ def summarise(run: RunSeries, baseline: RunSeries | None = None, window_s: float
         "opacity_peak_pct": _peak(run, "opacity", -math.inf, math.inf),
     }
     if baseline is not None:
-        if run.has("lambda_ref"):
-            # one λ_ref for both runs (the same profile): the controlled run's
-            baseline = RunSeries(
-                {**baseline.t, "lambda_ref": run.t["lambda_ref"]},
-                {**baseline.y, "lambda_ref": run.y["lambda_ref"]},
-            )
+        if recorded.has("lambda_ref"):
+            # one λ_ref for both runs (the same profile): the controlled run's, on the baseline's steps
+            t_ref, y_ref = _reference_on_steps_of(recorded, baseline)
+            baseline = RunSeries({**baseline.t, "lambda_ref": t_ref}, {**baseline.y, "lambda_ref": y_ref})
         bsteps = step_figures(baseline, window_s)
         out["baseline_steps"] = [asdict(s) for s in bsteps]
         cmp_rows = []
@@ -310,9 +345,12 @@ def summarise(run: RunSeries, baseline: RunSeries | None = None, window_s: float
                     "lambda_min_baseline": b.lambda_min,
                     "lambda_deficit": s.lambda_deficit,
                     "lambda_deficit_baseline": b.lambda_deficit,
+                    # load increases only: there lambda dips and the EM assist is for that dip.  On a
+                    # reduction lambda rises; its "deficit" is only its lag behind the new, higher
+                    # lambda_ref (lean, no emission concern) and small against the jitter of the runs
                     "deficit_reduction_pct": (
                         100.0 * (1.0 - s.lambda_deficit / b.lambda_deficit)
-                        if b.lambda_deficit > 0
+                        if b.lambda_deficit > 0 and s.torque_to > s.torque_from
                         else math.nan
                     ),
                     "nox_peak_ppm": s.nox_peak_ppm,
@@ -356,6 +394,12 @@ def _markdown(title: str, summary: Mapping, plots: list[str], meta: Mapping) -> 
                 f"{_fmt(r['lambda_min_baseline'])} | {_fmt(r['lambda_deficit'], 4)} | "
                 f"{_fmt(r['lambda_deficit_baseline'], 4)} | {_fmt(r['deficit_reduction_pct'], 1)} |"
             )
+        lines += [
+            "",
+            "Reduction for load increases only: on a load reduction λ rises, and its ∫ deficit is only its "
+            "lag behind the new, higher λ_ref (lean: no emission concern). λ_ref is the controlled run's, "
+            "held per plateau from each run's own set-point steps.",
+        ]
     if summary["plateaus"]:
         lines += ["", "## Plateaus (settled last 30 %)", ""]
         lines.append(
