@@ -37,18 +37,21 @@
 #
 # Choices here: 8-bit register and 0.2 s clock give a 51 s period and a band of
 # 0.02 ... 2.2 Hz (0.12 ... 14 rad/s) around the EM poles of Eq. 3.48 (0.58 and 2.3 rad/s);
-# +/-0.02 V about 0.04 V is +/-49 N*m about 98 N*m of EM torque at DC (Eq. 3.48 gain 2443 N*m/V),
-# well inside the 110 kW motor's range at 1600 rpm. Four periods: half to fit, half to validate.
+# +/-0.05 V about 0.06 V is +/-122 N*m about 147 N*m of EM torque at DC (Eq. 3.48 gain 2443 N*m/V),
+# inside the 110 kW motor's range at 1600 rpm, with the engine at 400 - 269 N*m or more. Four periods:
+# half to fit, half to validate. Accuracy of this design against the measurement noise (offline
+# Monte Carlo, bench/bench_identification_em_mc.py, 20 seeds): zero median 1.1 %, largest 2.5 %;
+# poles 0.4 %; DC gain 0.1 % (at +/-0.02 V the zero was 2.6 % / 6.4 % off).
 name: identification_em_prbs
 speed_rpm: 1600.0
-brake_setpoint_Nm: 300.0
+brake_setpoint_Nm: 400.0
 controller_active: false
 settle_s: 10.0
 prbs:
   register_length: 8
   clock_period_s: 0.2
-  amplitude_V: 0.02
-  offset_V: 0.04
+  amplitude_V: 0.05
+  offset_V: 0.06
   seed: 1
 duration_s: 204.0
 plant: {seed: 1, noise: true}
