@@ -190,3 +190,22 @@ def test_paused_stays_paused_abort_ramp_goes_on_idle_without_autostart(ros, tmp_
         probe.step(expect_setpoint=False)
     ros.wait_for(lambda: len(probe.sps) > n, 0.2)  # deliveries in flight (none expected)
     assert len(probe.sps) == n and node.runner.state == "idle"
+
+
+def test_finished_profile_runs_again_when_the_simulator_restarts(ros, tmp_path):
+    # Experiment run to its end, then the simulator is started again: with autostart the profile
+    # runs again from its beginning, on the new time base
+    prof = tmp_path / "short.yaml"
+    prof.write_text("speed_rpm: 1600\nsegments:\n  - {type: ramp, from: 300, to: 350, duration: 0.5}\n")
+    node = _bridge(ros, prof, autostart=True)
+    probe = _Probe(ros)
+    probe.attach(node)
+    for _ in range(40):  # 0.8 s: the 0.5 s ramp is over
+        probe.clock(round(probe.t + DT, 9))
+    assert ros.wait_for(lambda: node.runner.state == "finished", 5.0)
+    probe.clock(0.0)
+    want = "simulated time went back from 0.800 s to 0.000 s: profile short restarted from its beginning (was finished"
+    assert ros.wait_for(lambda: probe.warned(want), 5.0), probe.diag
+    assert node.runner.state == "running"
+    again = [probe.step() for _ in range(10)]
+    assert again == pytest.approx([300.0 + 100.0 * DT * (k + 1) for k in range(10)], rel=1e-12)  # 50 N*m / 0.5 s
