@@ -12,8 +12,10 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bash "$root/scripts/setup.sh"
 # shellcheck disable=SC1091
 . "$root/env.sh"
-models="$root/src/lambda_model/config/design_models"
-config="$root/src/lambda_mu_controller/config"
+# paths relative to the repository: the reports name the files they were made from
+cd "$root"
+models="src/lambda_model/config/design_models"
+config="src/lambda_mu_controller/config"
 if [ "${1:-}" = "--models" ]; then
   for family in 1600 1500 propeller; do
     "$root/install/lib/lambda_model/design_model" --family "$family" --out "$models"
@@ -23,6 +25,6 @@ python -m lambda_model.reference_map -o "$config/lambda_ref_map_cat3176b.yaml"
 for family in 1600 1500 propeller; do
   name=$family; [ "$family" = propeller ] || name=${family}rpm
   "$root/install/lib/lambda_mu_controller/synth" "$models/design_model_$family.yaml" \
-    -o "$config/mu_controller_$name.yaml" --report-dir "$root/docs/controllers/$name" \
+    -o "$config/mu_controller_$name.yaml" --report-dir "docs/controllers/$name" \
     --cmd-min 0.0 --cmd-max 0.2 --rate-limit 1.0 --reference-map lambda_ref_map_cat3176b.yaml
 done

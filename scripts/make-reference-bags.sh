@@ -14,5 +14,5 @@ rm -rf "$root/bags/exp1_mu" "$root/bags/exp1_ice_only"
 cp -r "$report/bag" "$root/bags/exp1_mu"
 cp -r "$report/baseline_bag" "$root/bags/exp1_ice_only"
 cp "$report/summary.md" "$root/bags/exp1_summary.md"
-sed -i -e "s|$tmp/exp1_reference-[^/]*/||g" -e "/^## Figures/,\$d" "$root/bags/exp1_summary.md"
+sed -i -e "s|$tmp/exp1_reference-[^/]*/||g" -e "s|$root/||g" -e "/^## Figures/,\$d" "$root/bags/exp1_summary.md"
 du -sh "$root/bags"/exp1_*
