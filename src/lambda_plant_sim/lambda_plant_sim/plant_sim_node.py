@@ -325,13 +325,13 @@ class PlantSimNode(Node):
         """(Re)create the wall timer; ``overrides`` are parameter values not yet set."""
         v = self._timing(overrides)
         self._timing_now = v
-        self._schedule = None  # the timer callback does nothing without a schedule
+        if self._timer is not None:
+            # cancel, not destroy: this may run outside the executor's thread (parameter
+            # callback) while the executor waits on the timer; the node destroys it at the end
+            self._timer.cancel()
+            self._timer = None
+        self._schedule = None
         if v["lockstep"]:
-            if self._timer is not None:
-                # cancel, not destroy: this may run outside the executor's thread (parameter
-                # callback) while the executor waits on the timer; the node destroys it at the end
-                self._timer.cancel()
-                self._timer = None
             return
         from lambda_plant_sim.schedule import TickSchedule
 
@@ -342,9 +342,6 @@ class PlantSimNode(Node):
         # wall-clock timer in every mode: the simulator is the source of /clock
         from rclpy.clock import Clock, ClockType
 
-        if self._timer is not None:  # a new period for the running timer: no cancel while it may be ready
-            self._timer.timer_period_ns = int(round(period * 1e9))
-            return
         self._timer = self.create_timer(period, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_set_parameters(self, params) -> SetParametersResult:
