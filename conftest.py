@@ -62,3 +62,16 @@ def ros(ros_domain_id):
         t for t in threading.enumerate() if t not in before and t.is_alive() and t.name == "ros-harness-spin"
     ]
     assert not leftover, f"threads left behind: {leftover}"
+
+
+@pytest.fixture
+def ros_single(ros_domain_id):
+    """A harness on rclpy's single-threaded executor (lock-step runs with many callbacks).
+
+    rclpy's multi-threaded executor is about 10x slower there.
+    """
+    from lambda_common.testing import RosHarness
+
+    harness = RosHarness(ros_domain_id, executor="single")
+    yield harness
+    harness.close()

@@ -81,16 +81,6 @@ def _figures(t, lam, lam_ref):
     return deficit, float(lam[m].min())
 
 
-@pytest.fixture
-def ros_single(ros_domain_id):
-    """A harness on a single-threaded executor (10x faster than the multi-threaded one here)."""
-    from lambda_common.testing import RosHarness
-
-    harness = RosHarness(ros_domain_id, executor="single")
-    yield harness
-    harness.close()
-
-
 @pytest.mark.slow
 def test_mu_controller_cuts_the_lambda_deficit_of_experiment_one(ros_single, capsys):
     ros = ros_single

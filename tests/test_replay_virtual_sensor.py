@@ -8,7 +8,6 @@ its ``/lambda/virtual`` sequence must equal the live one, value for value and in
 """
 
 import numpy as np
-import pytest
 from rclpy.parameter import Parameter
 
 from lambda_common import contract as c
@@ -21,16 +20,6 @@ from lambda_virtual_sensor.virtual_sensor_node import VirtualSensorNode
 SENSORS = (c.JOINT_STATES, c.INTAKE_PRESSURE, c.INTAKE_TEMPERATURE)
 N_PERIODS = 200  # 2 s at the plant's 100 Hz
 T_DROP = 1.0
-
-
-@pytest.fixture
-def ros_single(ros_domain_id):
-    """A harness on a single-threaded executor (lock-step runs with many callbacks)."""
-    from lambda_common.testing import RosHarness
-
-    harness = RosHarness(ros_domain_id, executor="single")
-    yield harness
-    harness.close()
 
 
 def _ov(values):

@@ -240,16 +240,6 @@ def _run(ros, interface, channel):
     return t, lam, cmd, counters
 
 
-@pytest.fixture
-def ros_single(ros_domain_id):
-    """A harness on a single-threaded executor (an order of magnitude faster in lock-step)."""
-    from lambda_common.testing import RosHarness
-
-    harness = RosHarness(ros_domain_id, executor="single")
-    yield harness
-    harness.close()
-
-
 @pytest.mark.slow
 def test_sil_over_can_matches_topic_only_sil(ros_single, capsys):
     ros = ros_single

@@ -13,12 +13,9 @@ from lambda_experiments.recorder_node import RecorderNode
 
 
 @pytest.fixture
-def ros(ros_domain_id):
-    from lambda_common.testing import RosHarness
-
-    harness = RosHarness(ros_domain_id, executor="single")
-    yield harness
-    harness.close()
+def ros(ros_single):
+    """Single-threaded harness."""
+    return ros_single
 
 
 def test_backward_clock_jump_continues_in_a_new_bag(ros, tmp_path):

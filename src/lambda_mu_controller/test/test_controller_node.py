@@ -126,14 +126,9 @@ class Probe:
 
 
 @pytest.fixture
-def ros(ros_domain_id):
-    """This module's harness: single-threaded (each sim-time step waits for the node's command;
-    rclpy's multi-threaded executor makes that ~10x slower)."""
-    from lambda_common.testing import RosHarness
-
-    harness = RosHarness(ros_domain_id, executor="single")
-    yield harness
-    harness.close()
+def ros(ros_single):
+    """Single-threaded: each sim-time step waits for the node's command."""
+    return ros_single
 
 
 def _start(ros, values):

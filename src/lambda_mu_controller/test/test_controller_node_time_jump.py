@@ -27,13 +27,9 @@ N_RUN2 = round(HOLD / DT) + 40  # periods after it
 
 
 @pytest.fixture
-def ros(ros_domain_id):
-    """Single-threaded harness: each sim-time step waits for the node's command."""
-    from lambda_common.testing import RosHarness
-
-    harness = RosHarness(ros_domain_id, executor="single")
-    yield harness
-    harness.close()
+def ros(ros_single):
+    """Single-threaded: each sim-time step waits for the node's command."""
+    return ros_single
 
 
 def _params() -> dict:
@@ -187,7 +183,7 @@ def test_clock_jump_back_restarts_the_controller_like_an_activation(ros):
 
 
 def test_time_warning_clears_after_the_warn_time_and_an_unconfigured_node_stays_up(ros):
-    from lambda_mu_controller.mu_controller_node import TIME_WARN_S
+    from lambda_common.time_jump import TIME_WARN_S
 
     overrides = [Parameter("use_sim_time", value=True)]
     node = ros.add(MuControllerNode(context=ros.context, parameter_overrides=overrides))  # unconfigured

@@ -199,16 +199,6 @@ def test_stale_em_command_falls_back_to_zero(ros):
     assert "stale" in node.diagnostics.get("inputs")[1]
 
 
-@pytest.fixture
-def ros_single(ros_domain_id):
-    """A single-threaded harness: a 10 us timer starves rclpy's multi-threaded executor's other callbacks."""
-    from lambda_common.testing import RosHarness
-
-    harness = RosHarness(ros_domain_id, executor="single")
-    yield harness
-    harness.close()
-
-
 def test_accelerated_mode_advances_one_period_per_tick_when_it_cannot_keep_up(ros_single):
     """A wall period far below a tick's cost: every /clock step is still exactly one period."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy

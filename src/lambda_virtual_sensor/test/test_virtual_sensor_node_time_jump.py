@@ -43,13 +43,9 @@ def _stamp(t: float):
 
 
 @pytest.fixture
-def ros(ros_domain_id):
-    """Single-threaded harness (lock-step feeding, many callbacks)."""
-    from lambda_common.testing import RosHarness
-
-    harness = RosHarness(ros_domain_id, executor="single")
-    yield harness
-    harness.close()
+def ros(ros_single):
+    """Single-threaded (lock-step feeding, many callbacks)."""
+    return ros_single
 
 
 class _Feed:

@@ -30,13 +30,9 @@ STEPS = (
 
 
 @pytest.fixture
-def ros(ros_domain_id):
-    """Single-threaded harness (lock-step: each clock step waits for the set-point)."""
-    from lambda_common.testing import RosHarness
-
-    harness = RosHarness(ros_domain_id, executor="single")
-    yield harness
-    harness.close()
+def ros(ros_single):
+    """Single-threaded (lock-step: each clock step waits for the set-point)."""
+    return ros_single
 
 
 def _bridge(ros, profile, name=None, **params):
