@@ -16,7 +16,9 @@ from collections.abc import Callable
 from rclpy.clock import ClockChange, JumpHandle, JumpThreshold
 from rclpy.duration import Duration
 
-__all__ = ["CLOCK_JUMP_BACK_S", "TIME_WARN_S", "watch_backward_jumps"]
+from lambda_common.diagnostics import OK, WARN
+
+__all__ = ["CLOCK_JUMP_BACK_S", "TIME_WARN_S", "TimeEventReport", "watch_backward_jumps"]
 
 #: A step back of the node clock by more than this [s] is a new time base: one period of the graph
 #: (10 ms); ``/clock`` from one source never steps back, so any real step back is a restart.
@@ -81,3 +83,35 @@ def watch_backward_jumps(
     return node.get_clock().create_jump_callback(
         threshold, pre_callback=_pre if pre_callback is not None else None, post_callback=_post
     )
+
+
+class TimeEventReport:
+    """A node's ``time`` diagnostic: WARN for :data:`TIME_WARN_S` after each time event, then OK.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node (its logger repeats every event as a warning).
+    diagnostics : lambda_common.diagnostics.DiagnosticsPublisher
+        The node's diagnostics.
+    now : callable
+        The node's time [s] against which :data:`TIME_WARN_S` is counted.
+    """
+
+    def __init__(self, node, diagnostics, now: Callable[[], float]):
+        self._node, self._diagnostics, self._now = node, diagnostics, now
+        self._event: tuple[float, str] | None = None  # (time, message) of the last event
+
+    def event(self, message: str, **values) -> None:
+        """WARN ``message`` at once (also a second event at the same level) and log it."""
+        self._event = (self._now(), message)
+        self._diagnostics.set("time", WARN, message, **values)
+        self._diagnostics.publish()
+        self._node.get_logger().warning(message)
+
+    def tick(self, **values) -> None:
+        """Back to OK :data:`TIME_WARN_S` after the last event (the event stays in the message)."""
+        event = self._event
+        if event is not None and self._now() - event[0] >= TIME_WARN_S:
+            self._event = None
+            self._diagnostics.set("time", OK, f"no time jump for {TIME_WARN_S:g} s; last: {event[1]}", **values)

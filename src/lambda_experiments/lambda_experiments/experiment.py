@@ -247,6 +247,18 @@ def _unknown(d: dict, allowed: set, where: str) -> None:
         raise ExperimentError(f"{where}: unknown field(s) {extra}; allowed: {sorted(allowed)}")
 
 
+def _name_target_speed(doc: dict, w: str) -> tuple[str, str, float]:
+    """Return the fields every experiment file has: ``name``, ``target``, ``speed_rpm`` (validated)."""
+    name = _need(doc, "name", str, w)
+    target = _need(doc, "target", str, w, "simulation")
+    if target not in ("simulation", "testbed"):
+        raise ExperimentError(f"{w}: field 'target' must be simulation or testbed, got {target!r}")
+    speed = _need(doc, "speed_rpm", float, w)
+    if not 600.0 <= speed <= 2300.0:
+        raise ExperimentError(f"{w}: field 'speed_rpm' = {speed} outside [600, 2300] rpm (CAT 3176B)")
+    return name, target, speed
+
+
 def load_experiment(path: Path | str) -> Experiment:
     """Load and validate an experiment file.
 
@@ -286,13 +298,7 @@ def load_experiment(path: Path | str) -> Experiment:
         raise ExperimentError(f"{w}: field 'schema' must be {SCHEMA!r}, got {doc.get('schema')!r}")
     if doc.get("version") != 1:
         raise ExperimentError(f"{w}: field 'version' must be 1, got {doc.get('version')!r}")
-    name = _need(doc, "name", str, w)
-    target = _need(doc, "target", str, w, "simulation")
-    if target not in ("simulation", "testbed"):
-        raise ExperimentError(f"{w}: field 'target' must be simulation or testbed, got {target!r}")
-    speed = _need(doc, "speed_rpm", float, w)
-    if not 600.0 <= speed <= 2300.0:
-        raise ExperimentError(f"{w}: field 'speed_rpm' = {speed} outside [600, 2300] rpm (CAT 3176B)")
+    name, target, speed = _name_target_speed(doc, w)
     profile = resolve_config("waterbrake_bridge", _need(doc, "load_profile", str, w), p.parent)
 
     ctl = _need(doc, "controller", dict, w, {"type": "none"})
@@ -381,13 +387,7 @@ def _load_identification(doc: dict, p: Path) -> Experiment:
 
     w = str(p)
     _unknown(doc, _IDENT_TOP, w)
-    name = _need(doc, "name", str, w)
-    target = _need(doc, "target", str, w, "simulation")
-    if target not in ("simulation", "testbed"):
-        raise ExperimentError(f"{w}: field 'target' must be simulation or testbed, got {target!r}")
-    speed = _need(doc, "speed_rpm", float, w)
-    if not 600.0 <= speed <= 2300.0:
-        raise ExperimentError(f"{w}: field 'speed_rpm' = {speed} outside [600, 2300] rpm (CAT 3176B)")
+    name, target, speed = _name_target_speed(doc, w)
     if _need(doc, "controller_active", bool, w, False):
         raise ExperimentError(
             f"{w}: field 'controller_active' must be false: the EM command is the open-loop PRBS "

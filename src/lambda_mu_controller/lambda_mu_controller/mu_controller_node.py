@@ -53,7 +53,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
-from lambda_common.time_jump import CLOCK_JUMP_BACK_S, TIME_WARN_S, watch_backward_jumps
+from lambda_common.time_jump import CLOCK_JUMP_BACK_S, TimeEventReport, watch_backward_jumps
 from lambda_mu_controller.controller_core import ControllerCore
 from lambda_mu_controller.controller_params import DEFAULTS, ControllerParams, load_params
 from lambda_mu_controller.reference_map import ReferenceSelector, load_reference_map
@@ -152,7 +152,7 @@ class MuControllerNode(LifecycleNode):
         self._last_diag_t = -math.inf
         self.last_rejection: str = ""
         self.time_jumps = 0  # backward clock jumps and ROS-time switches handled
-        self._time_event: tuple[float, str] | None = None  # (node time, message) of the last one
+        self._time_report = TimeEventReport(self, self.diagnostics, self._now_s)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.diagnostics.set("controller", OK, "unconfigured: waiting for configure")
         self.diagnostics.set("time", OK, "no time jump", jumps=0)
@@ -364,19 +364,10 @@ class MuControllerNode(LifecycleNode):
                 )
             else:
                 message = f"{what}: controller reset (inactive)"
-        self._time_event = (self._now_s(), message)
-        self.diagnostics.set("time", WARN, message, jumps=self.time_jumps)
-        self.diagnostics.publish()  # every event at once, also a second one at the same level
-        self.get_logger().warning(message)
+        self._time_report.event(message, jumps=self.time_jumps)
 
     def _report_time(self) -> None:
-        """Back to OK ``TIME_WARN_S`` after the last time jump (the event stays in the message)."""
-        event = self._time_event
-        if event is not None and self._now_s() - event[0] >= TIME_WARN_S:
-            self._time_event = None
-            self.diagnostics.set(
-                "time", OK, f"no time jump for {TIME_WARN_S:g} s; last: {event[1]}", jumps=self.time_jumps
-            )
+        self._time_report.tick(jumps=self.time_jumps)
 
     def _report(self, core: ControllerCore, t: float, lam, lam_ref, cmd: float) -> None:
         st = core.status

@@ -81,7 +81,7 @@ from rclpy.parameter import Parameter
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, STALE, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
-from lambda_common.time_jump import TIME_WARN_S, watch_backward_jumps
+from lambda_common.time_jump import TimeEventReport, watch_backward_jumps
 from lambda_virtual_sensor.config import RANGES, EstimatorConfig, validate_config
 
 ESTIMATORS = ("four_input", "ntc_only")
@@ -179,7 +179,7 @@ class VirtualSensorNode(Node):
         self.joint_samples = {"received": 0, "merged": 0, "dropped": 0}
         self.time_base = {"jumps": 0, "resets": 0, "leftovers_dropped": 0}
         self._old_base: tuple[float, float] | None = None  # (margin, time before the jump) [s]
-        self._time_event: tuple[float, str] | None = None  # (node time, message) of the last reset
+        self._time_report = TimeEventReport(self, self.diagnostics, self._now)
         self.create_subscription(
             contract.msg_class(contract.JOINT_STATES),
             contract.JOINT_STATES.name,
@@ -382,19 +382,10 @@ class VirtualSensorNode(Node):
         self._report_time_event(message)
 
     def _report_time_event(self, message: str) -> None:
-        self._time_event = (self._now(), message)
-        self.diagnostics.set("time", WARN, message, **self.time_base)
-        self.diagnostics.publish()  # every event at once, also a second one at the same level
-        self.get_logger().warning(message)
+        self._time_report.event(message, **self.time_base)
 
     def _report_time(self) -> None:
-        """Back to OK ``TIME_WARN_S`` after the last time event (the event stays in the message)."""
-        if self._time_event is None:
-            return
-        t, message = self._time_event
-        if self._now() - t >= TIME_WARN_S:
-            self._time_event = None
-            self.diagnostics.set("time", OK, f"no time jump for {TIME_WARN_S:g} s; last: {message}", **self.time_base)
+        self._time_report.tick(**self.time_base)
 
     def _on_joints(self, msg) -> None:
         try:

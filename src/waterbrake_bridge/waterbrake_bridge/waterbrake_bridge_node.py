@@ -39,7 +39,7 @@ from std_srvs.srv import Trigger
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
-from lambda_common.time_jump import TIME_WARN_S, watch_backward_jumps
+from lambda_common.time_jump import TimeEventReport, watch_backward_jumps
 from waterbrake_bridge.limits import default_torque_curve, load_torque_curve
 from waterbrake_bridge.loader import ProfileError, load_profile
 from waterbrake_bridge.runner import ABORTED, FINISHED, IDLE, PAUSED, RUNNING, ProfileRunner
@@ -97,7 +97,7 @@ class WaterbrakeBridgeNode(Node):
         self._last_state = None
         self._clock_offset = 0.0  # [s] profile clock = node clock + offset (absorbs backward jumps)
         self._before_jump: float | None = None  # profile clock just before a jump [s]
-        self._time_event: tuple[float, str] | None = None  # (profile clock, message) of the last jump
+        self._time_report = TimeEventReport(self, self.diagnostics, self._now)  # on the profile clock
         self.time_jumps = 0
         f64 = contract.msg_class(contract.WATERBRAKE_TORQUE_SETPOINT)
         self._f64 = f64
@@ -201,21 +201,11 @@ class WaterbrakeBridgeNode(Node):
             what = f"profile {runner.profile.name} aborted: the ramp to {runner.abort_torque:g} N*m goes on"
         else:
             what = f"profile {runner.profile.name} idle"
-        message = f"{text}: {what}"
-        self._time_event = (now, message)
-        self.diagnostics.set("time", WARN, message, jumps=self.time_jumps)
-        self.diagnostics.publish()  # every event at once, also a second one at the same level
-        self.get_logger().warning(message)
+        self._time_report.event(f"{text}: {what}", jumps=self.time_jumps)
         self._report()
 
     def _report_time(self) -> None:
-        """Back to OK ``TIME_WARN_S`` after the last jump (the event stays in the message)."""
-        event = self._time_event
-        if event is not None and self._now() - event[0] >= TIME_WARN_S:
-            self._time_event = None
-            self.diagnostics.set(
-                "time", OK, f"no time jump for {TIME_WARN_S:g} s; last: {event[1]}", jumps=self.time_jumps
-            )
+        self._time_report.tick(jumps=self.time_jumps)
 
     def _load(self, name: str) -> None:
         profile = load_profile(resolve_profile_path(name), curve=self._curve)
