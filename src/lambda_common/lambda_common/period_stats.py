@@ -115,6 +115,8 @@ class PeriodStats:
         self.min_ticks = int(min_ticks)
         # (t, interval, missed) per tick after the first; the first tick of the window is _t_first
         self._ticks: deque[tuple[float, float, int]] = deque()
+        self._missed_in_window = 0  # sum of the window's missed counts (kept, not summed per call)
+        self._longest: deque[tuple[float, float, int]] = deque()  # ticks of decreasing interval: [0] is the window's longest
         self._last: float | None = None
         self.total_ticks = 0
         self.total_missed = 0
@@ -122,6 +124,8 @@ class PeriodStats:
     def reset(self) -> None:
         """Forget every tick (after a clock jump, on activation)."""
         self._ticks.clear()
+        self._longest.clear()
+        self._missed_in_window = 0
         self._last = None
 
     def tick(self, t_s: float) -> int:
@@ -138,10 +142,20 @@ class PeriodStats:
         d = t - self._last
         missed = max(0, round(d / self.period_s) - 1)
         self._last = t
-        self._ticks.append((t, d, missed))
+        entry = (t, d, missed)
+        self._ticks.append(entry)
+        self._missed_in_window += missed
+        longest = self._longest
+        while longest and longest[-1][1] <= d:
+            longest.pop()
+        longest.append(entry)
         self.total_missed += missed
-        while self._ticks and self._ticks[0][0] - self._ticks[0][1] < t - self.window_s - 1e-12:
-            self._ticks.popleft()
+        ticks = self._ticks
+        while ticks and ticks[0][0] - ticks[0][1] < t - self.window_s - 1e-12:
+            gone = ticks.popleft()
+            self._missed_in_window -= gone[2]
+            if longest[0] is gone:
+                longest.popleft()
         return missed
 
     def summary(self) -> PeriodSummary:
@@ -151,8 +165,8 @@ class PeriodStats:
         if n == 0:
             return PeriodSummary(P, 0, 0.0, 0, 0.0, 0.0, 0.0, _OK, "collecting", self.total_ticks, self.total_missed)
         span = self._ticks[-1][0] - (self._ticks[0][0] - self._ticks[0][1])
-        missed = sum(m for _, _, m in self._ticks)
-        worst = max(d for _, d, _ in self._ticks) - P
+        missed = self._missed_in_window
+        worst = self._longest[0][1] - P
         rate = n / span if span > 0 else 0.0
         frac = missed / (missed + n)
         level, msg = _OK, f"{rate:.1f} Hz of {1 / P:.1f} Hz"

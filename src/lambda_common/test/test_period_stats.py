@@ -63,3 +63,24 @@ def test_values_and_invalid_arguments():
     for bad in (0.0, -1.0, math.nan):
         with pytest.raises(ValueError):
             PeriodStats(bad)
+
+
+def test_window_sums_kept_per_tick_equal_a_recount_of_the_window():
+    # the window's missed count and longest interval are kept incrementally (O(1) per summary):
+    # on irregular ticks, with gaps, equal intervals and a clock jump back, they equal a recount
+    import random
+
+    rng = random.Random(7)
+    s = PeriodStats(0.01, window_s=0.5)
+    t = 0.0
+    for k in range(3000):
+        t += rng.choice([0.01, 0.01, 0.01, 0.02, 0.05, 0.013, 0.3])
+        if k == 1500:
+            t -= 1.0  # backwards: the window restarts
+        s.tick(t)
+        r = s.summary()
+        ticks = list(s._ticks)
+        if not ticks:
+            continue
+        assert r.missed == sum(m for _, _, m in ticks)
+        assert r.worst_lateness_s == pytest.approx(max(max(d for _, d, _ in ticks) - 0.01, 0.0), abs=1e-15)
