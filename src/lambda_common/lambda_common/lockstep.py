@@ -55,12 +55,13 @@ node helper, not a pure core); the bookkeeping is in :class:`StepBook`, which ha
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import threading
 import time
 from collections.abc import Callable
 
-from lambda_common import contract
+from lambda_common import contract, intra
 
 __all__ = [
     "LAST",
@@ -85,6 +86,12 @@ _NOT_COUNTED = frozenset(
 )
 _HELLO = -1
 _HELLO_PERIOD_S = 0.1
+
+
+@functools.lru_cache(maxsize=256)
+def _decode(data: str) -> dict:
+    """Parse one acknowledgement (cached: every member that subscribes it parses the same text; read-only)."""
+    return json.loads(data)
 
 
 def untracked_topics() -> set[str]:
@@ -152,6 +159,8 @@ class StepBook:
         self.own: dict[str, int] = {}  # messages this node published (it may hear itself)
         self._want_step: int | None = None  # the step whose wanted counts are in _want
         self._want: dict[str, int] = {}
+        self._version = 0  # bumped when what producers() depends on changes
+        self._producers: tuple | None = None  # (key, names): producers() of that key
 
     # ---------------------------------------------------------------- input
     def on_ack(self, doc: dict) -> bool:
@@ -162,11 +171,19 @@ class StepBook:
         peer = self.peers.get(name)
         if peer is None:
             peer = self.peers[name] = _Peer(name, int(doc["s"]))
-        peer.stage = int(doc["s"])
+            self._version += 1
+        stage = int(doc["s"])
+        if stage != peer.stage:
+            peer.stage = stage
+            self._version += 1
         t = int(doc["t"])
         counts = {str(k): int(v) for k, v in doc.get("c", {}).items()}
+        known = len(peer.publishes)
         peer.publishes.update(counts)
+        if len(peer.publishes) != known:
+            self._version += 1
         if t == _HELLO:
+            self._version += 1
             peer.ready = bool(doc.get("r", False))
             peer.subscribes = {str(u) for u in doc.get("u", [])}
             peer.listens = {str(a) for a in doc.get("a", [])}
@@ -186,6 +203,8 @@ class StepBook:
             for old in sorted(peer.counts)[:-4]:
                 del peer.counts[old]
         if peer.stage == 0 and self.stage != 0 and t > self.done and self.current != t:
+            if self.coordinator != name:
+                self._version += 1
             self.coordinator = name
             self.current = t
             return True
@@ -211,14 +230,21 @@ class StepBook:
         """Return the members whose acknowledgements this node needs.
 
         The coordinator needs everyone's; a participant the coordinator's and those of every
-        participant that publishes a topic it subscribes.
+        participant that publishes a topic it subscribes.  (Kept until a hello, a new peer or
+        topic, or a change of the subscribed set: it is asked several times in every step.)
         """
+        key = (self._version, id(self.subscribed), len(self.subscribed), self.coordinator, id(self.expect))
+        if self._producers is not None and self._producers[0] == key:
+            return list(self._producers[1])
         names = self.participants()
-        if self.stage == 0:
-            return names
-        return [
-            n for n in names if n == self.coordinator or (n in self.peers and self.peers[n].publishes & self.subscribed)
-        ]
+        if self.stage != 0:
+            names = [
+                n
+                for n in names
+                if n == self.coordinator or (n in self.peers and self.peers[n].publishes & self.subscribed)
+            ]
+        self._producers = (key, tuple(names))
+        return names
 
     def listeners_of_me(self) -> int:
         """Return the number of participants that subscribe this node's acknowledgements."""
@@ -307,6 +333,7 @@ def quiet_qos_events(node) -> None:
     if getattr(node, "_lambda_quiet_qos", False):
         return
     node._lambda_quiet_qos = True
+    intra.attach(node)  # a composed graph's in-process delivery, if its context has one
     from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 
     make_pub, make_sub = node.create_publisher, node.create_subscription
@@ -460,7 +487,7 @@ class _Barrier:
 
     def _on_ack_msg(self, msg) -> None:
         try:
-            doc = json.loads(msg.data)
+            doc = _decode(msg.data)
             with self._lock:
                 new = self.book.on_ack(doc)
         except (ValueError, KeyError, TypeError):

@@ -659,6 +659,9 @@ def run_composed(
 ) -> list[str]:
     """Run every node in this process on one executor (EventsExecutor); return the problems.
 
+    Messages between the nodes are delivered in-process (:mod:`lambda_common.intra`) unless a
+    reader outside the process subscribes the topic.
+
     The nodes are made together (the plant simulator's start waits for its listeners or the
     lock-step participants), verified like separate processes, and destroyed at the end (the
     recorder finalises its bag then; a failure to do so is a problem).
@@ -667,10 +670,11 @@ def run_composed(
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
-    from lambda_common.runtime import spin_until_shutdown
+    from lambda_common import intra
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    bus = intra.enable(ctx)  # messages between the graph's nodes stay in this process
     try:
         from rclpy.experimental import EventsExecutor
 
@@ -695,7 +699,7 @@ def run_composed(
             made.append((module, node))
         for _module, node in made:
             ex.add_node(node)
-        th = threading.Thread(target=spin_until_shutdown, args=(ex, stop), daemon=True, name="composed-graph")
+        th = threading.Thread(target=intra.spin, args=(ex, bus, stop), daemon=True, name="composed-graph")
         th.start()
         by_name = {node.get_name(): node for _module, node in made}
         problems += verify(monitor, nodes, reason=lambda spec: _local_errors(by_name.get(spec.name)))
@@ -706,16 +710,29 @@ def run_composed(
         stop.set()
         if th is not None:
             th.join(timeout=5.0)
-        for module, node in reversed(made):
-            hook = getattr(module, "_on_process_shutdown", None)
-            try:
-                if hook is not None:
-                    hook(node)
-                node.destroy_node()
-            except Exception as exc:
-                problems.append(f"{node.get_name()}: stopping failed: {exc}")
-            if getattr(node, "finalise_error", ""):
-                problems.append(f"{node.get_name()}: {node.finalise_error}")
+        # stopped in the order of separate processes (the plant, the others, the recorder last); what a
+        # node publishes while it stops (the controller's safe 0 V) reaches the recorder in-process
+        stopping = th is None or not th.is_alive()
+        bus.owner = threading.get_ident() if stopping else None
+        bus.stopping = True
+        made_specs = [(spec, module, node) for spec, (module, node) in zip(nodes, made)]
+        for group in _stop_order(made_specs):
+            for _spec, module, node in group:
+                hook = getattr(module, "_on_process_shutdown", None)
+                try:
+                    if hook is not None:
+                        hook(node)
+                    node.destroy_node()
+                except Exception as exc:
+                    problems.append(f"{node.get_name()}: stopping failed: {exc}")
+                if getattr(node, "finalise_error", ""):
+                    problems.append(f"{node.get_name()}: {node.finalise_error}")
+            if stopping:
+                try:
+                    bus.drain()
+                except Exception as exc:
+                    problems.append(f"delivering what the nodes published while stopping failed: {exc}")
+        bus.opened = False
         ex.shutdown()
         ctx.try_shutdown()
     return problems

@@ -73,7 +73,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from lambda_common import contract, lockstep
+from lambda_common import contract, intra, lockstep
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
 from lambda_common.time_jump import watch_backward_jumps
@@ -424,9 +424,12 @@ class RecorderNode(Node):
             message_lost=lambda status, topic=topic: self._on_lost(topic, status), use_default_callbacks=False
         )
 
+        bus = intra.bus_for(self.context)
+
         def callback(data: bytes, topic=topic) -> None:
             self._on_message(topic, data, None)
-            self._drain(topic)
+            if bus is None or not bus.delivering:  # in-process delivery leaves no DDS backlog
+                self._drain(topic)
 
         try:
             sub = self.create_subscription(cls, topic, callback, qos, raw=True, event_callbacks=events)
@@ -480,7 +483,7 @@ class RecorderNode(Node):
         with self._lock:
             tally = self._tally.get(topic)
             if tally is not None:
-                entry = self._subs.get(topic)
+                entry = self._subs.get(topic) if seq is not None else None  # only a numbered message asks
                 single = entry is not None and self._single_publisher(entry[0])
                 if not tally.seen(seq, single):
                     return  # a number seen before: not a new message
