@@ -118,8 +118,8 @@ def main_job(graph: str, quick: bool) -> tuple[float, float, float]:
 
     for b in ("bag", "baseline_bag"):
         sim += bag_reader.bag_info(out / b).duration_ns * 1e-9
-    # concurrent runs (lock-step processes) overlap: their wall time is the longer one
-    runs_wall = max(walls) if graph == "processes" else sum(walls)
+    # the two runs overlap (lock-step: the baseline beside the experiment): their wall time is the longer one
+    runs_wall = max(walls)  # the baseline runs beside the experiment (a child process when composed)
     assert summary["steps"], "no load step in the report"
     return sim, runs_wall, whole
 

@@ -192,3 +192,33 @@ def test_lockstep_figures_are_the_same_on_a_loaded_machine(tmp_path):
             b.join(timeout=5.0)
     assert quiet["steps"] and quiet["steps"][0]["lambda_deficit"] > 0.0  # a real run with a step
     assert _numbers_equal(quiet, loaded) == []
+
+
+@pytest.mark.timeout(900)
+def test_composed_graph_gives_the_figures_of_separate_processes(tmp_path):
+    """The reduced experiment and its baseline as separate processes and composed (in-process delivery,
+    the baseline's graph in a child process): every figure of summary.json equal to 1e-9, and the
+    bags hold the same messages at the same log times."""
+    (tmp_path / "reduced_step.yaml").write_text(REDUCED)
+    path = _experiment(tmp_path, name="reduced", load_profile="reduced_step.yaml", baseline=True)
+    sep = run_experiment(path, tmp_path / "processes", graph="processes")
+    com = run_experiment(path, tmp_path / "composed", graph="composed")
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (sep, com))
+    assert a["versus_baseline"] and a["steps"][0]["lambda_deficit"] > 0.0
+    assert _numbers_equal(a, b) == []
+    from lambda_experiments import bag_reader
+
+    # health and wall-time-paced status are not data: their counts follow the machine
+    skip = {"/diagnostics", "/testbed/waterbrake/profile_status", "/rosout"}
+    for bag in ("bag", "baseline_bag"):
+        msgs = [
+            [(m.topic, m.timestamp_ns, len(m.data)) for m in bag_reader.iter_messages(d / bag) if m.topic not in skip]
+            for d in (sep, com)
+        ]
+        assert len(msgs[0]) > 1000, bag
+        assert sorted(msgs[0]) == sorted(msgs[1]), bag  # the same messages, each at the same step
+        # every message of the composed bag reads back with rosbags (in-process delivery serialises
+        # them itself: exact CDR, no trailing bytes)
+        with bag_reader.open_bags(com / bag) as reader:
+            for conn, _t, data in reader.messages():
+                reader.deserialize(data, conn.msgtype)

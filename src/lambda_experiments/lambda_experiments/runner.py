@@ -366,16 +366,29 @@ class _Domain:
 
 
 def _run_with_baseline(exp: Experiment, out: Path, domain: int | None = None) -> tuple[Path, Path]:
-    """Run an experiment and its ICE-only twin; concurrently on two domains when that is safe (lock-step)."""
+    """Run an experiment and its ICE-only twin; concurrently on two domains when that is safe (lock-step).
+
+    Separate processes: the twin's graph is started beside the experiment's.  Composed: the twin's
+    graph runs in a child process (:mod:`lambda_experiments.child_run`), so each composed graph has
+    a core of its own.
+    """
     twin = exp.baseline_twin()
-    if not (exp.lockstep and exp.target == "simulation" and exp.graph == "processes"):
+    if not (exp.lockstep and exp.target == "simulation"):
         with _Domain(exp, domain) as dom:
             return run_once(exp, out, "bag", dom), run_once(twin, out, "baseline_bag", dom)
     result: dict[str, object] = {}
 
     def baseline(dom: int) -> None:
         try:
-            result["base"] = run_once(twin, out, "baseline_bag", domain_id=dom)
+            if exp.graph == "composed":
+                from lambda_experiments.child_run import run_in_child
+
+                bag, wall = run_in_child(twin, out, "baseline_bag", dom)
+                if wall is not None:
+                    _timing[str(bag)] = wall
+                result["base"] = bag
+            else:
+                result["base"] = run_once(twin, out, "baseline_bag", domain_id=dom)
         except Exception as exc:  # reported with the main run's
             result["base_error"] = exc
 
