@@ -5,12 +5,15 @@ Prints:
 1. bare kernel: ``HybridPlant.run_inputs`` over the Experiment I schedule (simulated s per wall s);
 2. plant node: ``plant_sim`` alone, accelerated as fast as it goes (rate factor 1000, no listeners,
    EventsExecutor), simulated s per wall s and per CPU s (the latter is what it would reach on a core
-   of its own);
+   of its own); with every topic every period (the default) and with the truth and the exhaust
+   analysers thinned to 20 Hz (``truth_rate_hz``, ``analyser_rate_hz``);
 3. the main job's graph (Experiment I and its ICE-only baseline, lock-step, ``exp1_mu.yaml``) as
-   separate processes and composed in one process: simulated seconds (both runs) per wall second
-   of the runs, and the whole ``run`` including the report.
+   separate processes and composed in one process (in-process delivery; the baseline's graph in a
+   child process beside it): simulated seconds (both runs) per wall second of the runs, and the
+   whole ``run`` including the report;
+4. synthesis: seconds per controller family (``bench_synth.synth_family``).
 
-Run with the workspace environment: ``. env.sh && python bench/bench_graph.py [--quick] [--skip-graph]``.
+Run with the workspace environment: ``. env.sh && python bench/bench_graph.py [--quick] [--skip-graph] [--skip-synth]``.
 ``--quick`` runs the graphs on the first 40 s of the profile.  The machine is shared: the load
 average is printed with the figures.
 """
@@ -46,7 +49,7 @@ def bare_kernel(seconds: float = 120.0) -> float:
     return seconds / best
 
 
-def plant_node(seconds: float = 6.0) -> tuple[float, float]:
+def plant_node(seconds: float = 6.0, thinned: bool = False) -> tuple[float, float]:
     import rclpy
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
@@ -57,6 +60,8 @@ def plant_node(seconds: float = 6.0) -> tuple[float, float]:
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO, domain_id=_domain())
     over = [Parameter("accelerated", value=True), Parameter("rate_factor", value=1000.0)]
+    if thinned:  # the contract's rate limits: truth and exhaust analysers at 20 Hz (plant_sim parameters)
+        over += [Parameter("truth_rate_hz", value=20.0), Parameter("analyser_rate_hz", value=20.0)]
     node = PlantSimNode(context=ctx, parameter_overrides=over)
     ex = EventsExecutor(context=ctx)
     ex.add_node(node)
@@ -127,7 +132,8 @@ def main_job(graph: str, quick: bool) -> tuple[float, float, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="graphs on the first 40 s of the profile")
-    ap.add_argument("--skip-graph", action="store_true", help="kernel and plant node only")
+    ap.add_argument("--skip-graph", action="store_true", help="no main-job graphs")
+    ap.add_argument("--skip-synth", action="store_true", help="no synthesis timings")
     args = ap.parse_args()
     load = []
 
@@ -140,6 +146,8 @@ def main() -> None:
     rows = [("bare kernel (run_inputs, Exp. I schedule)", f"{bare_kernel():8.0f} x", "")]
     wall_rtf, cpu_rtf = plant_node()
     rows.append(("plant node alone (accelerated, EventsExecutor)", f"{wall_rtf:8.1f} x", f"{cpu_rtf:.1f} x per CPU s"))
+    wall_rtf, cpu_rtf = plant_node(thinned=True)
+    rows.append(("  same, truth and analysers at 20 Hz", f"{wall_rtf:8.1f} x", f"{cpu_rtf:.1f} x per CPU s"))
     if not args.skip_graph:
         for graph in ("processes", "composed"):
             sim, runs, whole = main_job(graph, args.quick)
@@ -150,9 +158,24 @@ def main() -> None:
                     f"{sim:.0f} simulated s in {runs:.1f} s of runs, {whole:.1f} s with start-up and report",
                 )
             )
+    synth = []
+    if not args.skip_synth:
+        import sys
+
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from bench_synth import synth_family
+
+        with tempfile.TemporaryDirectory() as tmp:
+            for fam in ("1600", "1500", "propeller"):
+                wall, cpu, _design, order = synth_family(fam, Path(tmp))
+                synth.append((f"synth {fam} rpm" if fam != "propeller" else "synth propeller", wall, cpu, order))
     print("\nreal-time factors (simulated s per wall s):")
     for name, value, note in rows:
         print(f"  {name:50s} {value}   {note}")
+    if synth:
+        print("design pipeline (one synth_cli process per family, as scripts/design-controllers.sh runs it):")
+        for name, wall, cpu, order in synth:
+            print(f"  {name:50s} {wall:8.1f} s   {cpu:.1f} CPU s, controller order {order}")
     if load:
         print(f"load average (1 min) during the bench: median {sorted(load)[len(load) // 2]:.1f}, max {max(load):.1f}")
 

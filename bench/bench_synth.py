@@ -46,6 +46,16 @@ def _timed(cmd):
     return wall, cpu, r.stdout
 
 
+def synth_family(fam: str, tmp: Path) -> tuple[float, float, float, str]:
+    """Run one family's synth as the design script does; return (wall s, CPU s, in-process design s, order)."""
+    out = Path(tmp) / f"mu_controller_{fam}.yaml"
+    cmd = [sys.executable, "-m", "lambda_mu_controller.synth_cli", str(MODELS / f"design_model_{fam}.yaml")]
+    wall, cpu, stdout = _timed([*cmd, "-o", str(out), *ARGS])
+    m = re.search(r"; ([0-9.]+) s; wrote", stdout)
+    order = re.search(r"order (\d+);", stdout)
+    return wall, cpu, float(m.group(1)) if m else float("nan"), order.group(1) if order else "?"
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--family", action="append", choices=("1600", "1500", "propeller"))
@@ -55,21 +65,8 @@ def main():
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for fam in families:
-            out = Path(tmp) / f"mu_controller_{fam}.yaml"
-            cmd = [
-                sys.executable,
-                "-m",
-                "lambda_mu_controller.synth_cli",
-                str(MODELS / f"design_model_{fam}.yaml"),
-                "-o",
-                str(out),
-                *ARGS,
-            ]
-            wall, cpu, stdout = _timed(cmd)
-            m = re.search(r"; ([0-9.]+) s; wrote", stdout)
-            design = float(m.group(1)) if m else float("nan")
-            order = re.search(r"order (\d+);", stdout)
-            rows.append((f"synth {fam}", wall, cpu, design, order.group(1) if order else "?"))
+            wall, cpu, design, order = synth_family(fam, Path(tmp))
+            rows.append((f"synth {fam}", wall, cpu, design, order))
             print(f"synth {fam}: {wall:.1f} s wall, {cpu:.1f} s CPU (design {design:.1f} s)", flush=True)
         if a.script:
             wall, cpu, _ = _timed(

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job from nothing: set-up (idempotent), then a simulated Experiment I end to end
 # (thesis Sec. 7.1: mu-controller with virtual-sensor feedback and its ICE-only baseline,
-# accelerated time, every node its own process), and print where the report is.
+# accelerated time, lock-step, the nodes composed in one process per run: `--graph processes`
+# starts each node as its own process, with the same figures), and print where the report is.
 #   scripts/run-experiment.sh [EXPERIMENT.yaml] [run options, e.g. -o reports --no-baseline]
 # EXPERIMENT defaults to exp1_mu.yaml (lambda_experiments/config/experiments/).
 set -euo pipefail

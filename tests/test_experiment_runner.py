@@ -222,3 +222,11 @@ def test_composed_graph_gives_the_figures_of_separate_processes(tmp_path):
         with bag_reader.open_bags(com / bag) as reader:
             for conn, _t, data in reader.messages():
                 reader.deserialize(data, conn.msgtype)
+
+
+def test_a_child_run_that_fails_reports_its_own_reason(tmp_path):
+    """The composed baseline's child process: its exception comes back as the parent's error text."""
+    from lambda_experiments.child_run import run_in_child
+
+    with pytest.raises(RuntimeError, match="has no attribute"):
+        run_in_child({"not": "an experiment"}, tmp_path, "baseline_bag", 0)

@@ -81,7 +81,7 @@ def attach(node) -> Bus | None:
     for sub in list(node.subscriptions):
         bus.add_subscription(sub)
     make_pub, make_sub = node.create_publisher, node.create_subscription
-    destroy_sub, destroy_pub = node.destroy_subscription, node.destroy_publisher
+    destroy_sub = node.destroy_subscription
 
     def create_publisher(*args, **kwargs):
         pub = make_pub(*args, **kwargs)
@@ -97,12 +97,8 @@ def attach(node) -> Bus | None:
         bus.remove_subscription(sub)
         return destroy_sub(sub)
 
-    def destroy_publisher(pub):
-        bus.remove_publisher(pub)
-        return destroy_pub(pub)
-
     node.create_publisher, node.create_subscription = create_publisher, create_subscription
-    node.destroy_subscription, node.destroy_publisher = destroy_subscription, destroy_publisher
+    node.destroy_subscription = destroy_subscription
     return bus
 
 
@@ -203,14 +199,6 @@ class Bus:
                 dds_publish(msg)
 
         pub.publish = publish
-
-    def remove_publisher(self, pub) -> None:
-        pass  # its publish wrapper dies with it
-
-    def close(self) -> None:
-        """Send everything through DDS from now on, and drop nothing: deliver what is queued first."""
-        self.drain()
-        self.opened = False
 
     # ------------------------------------------------------------------ delivery
     def _local_publish(self, pub, topic: str, msg) -> bool:

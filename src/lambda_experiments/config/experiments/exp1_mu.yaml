@@ -12,7 +12,7 @@ controller: {type: mu, params_file: mu_controller_1600rpm.yaml, feedback: virtua
 virtual_sensor: {estimator: four_input}
 plant: {seed: 1, noise: true}
 time: {accelerated: true, rate: 50.0, lockstep: true}  # lock-step: deterministic; rate = at most
-graph: processes
+graph: composed  # all nodes in one process, in-process delivery (--graph processes: one each; same figures)
 record: {topics: contract}
 baseline: true
 window_s: 10.0
