@@ -173,6 +173,7 @@ class Bus:
 
     # ------------------------------------------------------------------ membership
     def add_subscription(self, sub) -> None:
+        """Deliver ``sub``'s topic to it from the bus (``/clock`` excepted)."""
         if sub.topic_name in DDS_ONLY:
             return
         entry = (sub, bool(getattr(sub, "raw", False)), _with_info(sub))
@@ -181,6 +182,7 @@ class Bus:
             self._counts.clear()
 
     def remove_subscription(self, sub) -> None:
+        """Stop delivering to ``sub`` (it is being destroyed)."""
         with self._lock:
             entries = self._subs.get(sub.topic_name, [])
             entries[:] = [e for e in entries if e[0] is not sub]
@@ -248,7 +250,7 @@ class Bus:
         return self._draining
 
     def pending(self) -> int:
-        """Number of deliveries queued."""
+        """Return the number of deliveries queued."""
         return len(self._queue)
 
     def drain(self) -> None:
@@ -344,6 +346,8 @@ def _make_serializer(cls) -> Callable:
 
 
 _STORE: list = []
+
+
 class _View:
     """Attributes of a message under their field names, sequences as numpy arrays (what rosbags reads)."""
 
@@ -385,7 +389,7 @@ def _plan(cls) -> list:
     slots = [s for s in cls.__slots__ if s != "_check_fields"]
     types = list(getattr(cls, "SLOT_TYPES", [None] * len(slots)))
     plan = []
-    for slot, typ in zip(slots, types):
+    for slot, typ in zip(slots, types, strict=True):
         kind = 0 if isinstance(typ, (BasicType, AbstractGenericString)) else 1 if isinstance(typ, NamespacedType) else 2
         plan.append((slot[1:], slot, kind))
     return plan
@@ -445,8 +449,8 @@ def _make_copier(cls) -> Callable:
     from rosidl_parser.definition import AbstractGenericString, BasicType
 
     # fields of basic and string types hold immutable values: assigned, not copied
-    plain = [s for s, t in zip(slots, types) if isinstance(t, (BasicType, AbstractGenericString))]
-    nested = [s for s, t in zip(slots, types) if not isinstance(t, (BasicType, AbstractGenericString))]
+    plain = [s for s, t in zip(slots, types, strict=True) if isinstance(t, (BasicType, AbstractGenericString))]
+    nested = [s for s, t in zip(slots, types, strict=True) if not isinstance(t, (BasicType, AbstractGenericString))]
     new = object.__new__
 
     def copier(msg):

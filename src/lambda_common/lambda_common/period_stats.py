@@ -116,7 +116,8 @@ class PeriodStats:
         # (t, interval, missed) per tick after the first; the first tick of the window is _t_first
         self._ticks: deque[tuple[float, float, int]] = deque()
         self._missed_in_window = 0  # sum of the window's missed counts (kept, not summed per call)
-        self._longest: deque[tuple[float, float, int]] = deque()  # ticks of decreasing interval: [0] is the window's longest
+        # ticks of decreasing interval: [0] is the window's longest
+        self._longest: deque[tuple[float, float, int]] = deque()
         self._last: float | None = None
         self.total_ticks = 0
         self.total_missed = 0

@@ -715,7 +715,8 @@ def run_composed(
         stopping = th is None or not th.is_alive()
         bus.owner = threading.get_ident() if stopping else None
         bus.stopping = True
-        made_specs = [(spec, module, node) for spec, (module, node) in zip(nodes, made)]
+        # made holds the nodes constructed (all, unless one failed)
+        made_specs = [(spec, module, node) for spec, (module, node) in zip(nodes, made, strict=False)]
         for group in _stop_order(made_specs):
             for _spec, module, node in group:
                 hook = getattr(module, "_on_process_shutdown", None)
