@@ -41,13 +41,15 @@ import weakref
 from collections import deque
 from collections.abc import Callable
 
+from lambda_common import contract
+
 __all__ = ["Bus", "attach", "bus_for", "copy_message", "enable", "spin"]
 
 _BUSES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 #: Topics that always go through DDS.  ``/clock``: a time source fed from :meth:`Bus.drain`
 #: instead of an executor callback made rclpy's EventsExecutor call a node's sim-time timer twice
 #: at one time (the second call skipping the next period), observed in the lock-step graph.
-DDS_ONLY = frozenset({"/clock"})
+DDS_ONLY = frozenset({contract.CLOCK.name})
 
 
 def enable(context) -> Bus:
