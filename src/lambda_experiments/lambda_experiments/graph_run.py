@@ -584,9 +584,15 @@ def _late_errors(monitor: Monitor, specs: list[NodeSpec]) -> list[str]:
 
 
 def _wait_recorder(monitor: Monitor, spec: NodeSpec, timeout_s: float = 30.0) -> list[str]:
-    """Free-running start: the recorder subscribes every contract topic it records before the plant starts."""
+    """Free-running start: the recorder subscribes every contract topic it records before the plant starts.
+
+    Topics it never records unless asked by name (``/lockstep/ack``: nobody publishes it when free
+    running, so waiting for it failed every free-running run of processes) are not waited for.
+    """
+    from lambda_experiments.recorder_node import DEFAULT_EXCLUDE
+
     deadline = time.monotonic() + timeout_s
-    for topic in [t for t in spec.parameters.get("topics", []) if t in c.TOPICS]:
+    for topic in [t for t in spec.parameters.get("topics", []) if t in c.TOPICS and t not in DEFAULT_EXCLUDE]:
         while not any(i.node_name == spec.name for i in monitor.node.get_subscriptions_info_by_topic(topic)):
             if time.monotonic() > deadline:
                 return [f"the recorder did not subscribe to {topic} within {timeout_s:.0f} s"]
