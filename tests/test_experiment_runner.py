@@ -232,11 +232,13 @@ def test_a_child_run_that_fails_reports_its_own_reason(tmp_path):
         run_in_child({"not": "an experiment"}, tmp_path, "baseline_bag", 0)
 
 
-def test_free_running_processes_run_end_to_end(tmp_path):
-    """``lockstep: false`` (the old accelerated mode) still starts, records and reports: the start no
-    longer waits for the recorder to subscribe /lockstep/ack, which nobody publishes then."""
+@pytest.mark.parametrize("graph", ["processes", "composed"])
+def test_free_running_graphs_run_end_to_end(tmp_path, graph):
+    """``lockstep: false`` (the old accelerated mode) still starts, records and reports: the start of
+    processes no longer waits for the recorder to subscribe /lockstep/ack (nobody publishes it then),
+    and the composed plant's ``wait_for_subscribers`` is verified against what it was given."""
     (tmp_path / "reduced_step.yaml").write_text(REDUCED)
-    path = _experiment(tmp_path, name="reduced", load_profile="reduced_step.yaml", baseline=False)
+    path = _experiment(tmp_path, name="reduced", load_profile="reduced_step.yaml", baseline=False, graph=graph)
     out = run_experiment(path, tmp_path / "free", lockstep=False)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["steps"] and summary["steps"][0]["lambda_deficit"] > 0.0

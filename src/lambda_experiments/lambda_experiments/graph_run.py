@@ -696,11 +696,11 @@ def run_composed(
     try:
         for spec in nodes:
             module, cls = _node_class(spec)
-            params = expected_parameters(spec)
-            if spec.executable == "plant_sim" and not lockstep:
-                params["wait_for_subscribers"] = sum(
+            if spec.executable == "plant_sim" and not lockstep:  # verified like the others: in the spec
+                spec.parameters["wait_for_subscribers"] = sum(
                     1 for s in nodes if s.executable in ("recorder", "virtual_sensor", "mu_controller")
                 )
+            params = expected_parameters(spec)
             node = cls(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
             made.append((module, node))
         for _module, node in made:
