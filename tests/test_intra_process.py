@@ -250,3 +250,21 @@ def test_float64_fast_path_equals_rclpy_serialisation(x):
 
     assert intra.serialize(Float64(data=x)) == serialize_message(Float64(data=x))
     assert intra.copy_message(Float64(data=x)).data == x or math.isnan(x)
+
+
+def test_a_message_the_bus_cannot_serialise_goes_through_dds(graph, monkeypatch):
+    from std_msgs.msg import Float64
+
+    def broken(_msg):
+        raise TypeError("no serialiser")
+
+    monkeypatch.setitem(intra._SERIALIZERS, Float64, broken)
+    raw = []
+    graph.b.create_subscription(Float64, "/intra/w", raw.append, 10, raw=True)
+    pub = graph.a.create_publisher(Float64, "/intra/w", 10)
+    assert _wait(lambda: pub.get_subscription_count() == 1)
+    delivered, via = graph.bus.delivered, graph.bus.via_dds
+    graph.call(lambda: pub.publish(Float64(data=3.0)))
+    assert _wait(lambda: len(raw) == 1)
+    time.sleep(0.1)
+    assert len(raw) == 1 and graph.bus.delivered == delivered and graph.bus.via_dds == via + 1

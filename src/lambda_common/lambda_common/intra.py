@@ -214,17 +214,21 @@ class Bus:
         if self._readers(pub) > len(subs) and not self.stopping:
             return False  # a reader outside the bus: DDS delivers to everyone
         serialised = msg if isinstance(msg, (bytes, bytearray, memoryview)) else None
-        queue = self._queue
-        for entry in subs:
-            sub, raw, _info = entry
-            if raw:
-                if serialised is None:
-                    serialised = _serialize(msg)
-                queue.append((entry, bytes(serialised)))
-            elif serialised is not None and msg is serialised:
-                queue.append((entry, _deserialize(bytes(serialised), sub.msg_type)))
-            else:
-                queue.append((entry, copy_message(msg)))
+        try:
+            items = []
+            for entry in subs:
+                sub, raw, _info = entry
+                if raw:
+                    if serialised is None:
+                        serialised = _serialize(msg)
+                    items.append((entry, bytes(serialised)))
+                elif serialised is not None and msg is serialised:
+                    items.append((entry, _deserialize(bytes(serialised), sub.msg_type)))
+                else:
+                    items.append((entry, copy_message(msg)))
+        except Exception:  # a type the copy or the serialiser cannot handle: DDS does it
+            return False
+        self._queue.extend(items)
         self.delivered += 1
         return True
 
