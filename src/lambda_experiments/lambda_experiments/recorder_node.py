@@ -79,54 +79,13 @@ from lambda_common.runtime import run_node
 from lambda_common.time_jump import watch_backward_jumps
 from lambda_experiments.bag_writer import DISK_STOP_BYTES, DISK_WARN_BYTES, BagWriter
 from lambda_experiments.qos_convert import recording_qos, to_rosbags_qos
+from lambda_experiments.recorder_core import TopicTally, parameter_problem, parameter_problems
 
 __all__ = ["RecorderNode", "main", "DEFAULT_EXCLUDE", "TopicTally"]
 
 #: Graph infrastructure topics not recorded unless listed explicitly (the lock-step barrier's
 #: acknowledgements are infrastructure too, ``/lockstep/ack`` and ``/lockstep/ack/<node>``).
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events", contract.LOCKSTEP.name]
-_RATE_WINDOW_S = 2.0
-
-
-class TopicTally:
-    """Per-topic counts of one subscription: received, rate, DDS losses, sequence gaps (pure).
-
-    Gaps come from the publication sequence numbers of the messages the recorder took itself
-    (rclpy's message info); they are exact for a topic with one publisher and not counted with
-    several (their numbers interleave).  A message the executor took (no number) is taken as the
-    next one in the sequence.
-    """
-
-    def __init__(self):
-        self.received = 0
-        self.lost = 0
-        self.gaps = 0
-        self.last_seq: int | None = None
-        self._rate_t0: float | None = None
-        self._rate_n = 0
-        self.rate_hz = 0.0
-
-    def seen(self, seq: int | None, single_publisher: bool) -> bool:
-        """Account one message (``seq`` None: unknown); return False for a repeated number."""
-        if seq is not None and single_publisher:
-            if self.last_seq is not None:
-                if seq <= self.last_seq:
-                    return False
-                self.gaps += seq - self.last_seq - 1
-            self.last_seq = seq
-        elif seq is None and self.last_seq is not None:
-            self.last_seq += 1  # taken by the executor: the next one in the sequence
-        self.received += 1
-        return True
-
-    def rate(self, now: float) -> float:
-        """Update and return the receive rate [Hz] over windows of 2 s (wall time)."""
-        if self._rate_t0 is None:
-            self._rate_t0, self._rate_n = now, self.received
-        elif now - self._rate_t0 >= _RATE_WINDOW_S:
-            self.rate_hz = (self.received - self._rate_n) / (now - self._rate_t0)
-            self._rate_t0, self._rate_n = now, self.received
-        return self.rate_hz
 
 
 class RecorderNode(Node):
@@ -171,9 +130,7 @@ class RecorderNode(Node):
         self.diagnostics = DiagnosticsPublisher(self)
         self.add_on_set_parameters_callback(self._validate)
         self._closed_summary: tuple[str, int] | None = None
-        names = ("topics", "exclude", "discovery_period_s", "compression", "max_duration_s", "max_bytes")
-        more = ("flush_period_s", "queue_depth", "queue_s", "max_rate_hz", "min_free_warn_mb", "min_free_error_mb")
-        reasons = [r for n in (*names, *more) if (r := self._check(n, self._p(n)))]
+        reasons = parameter_problems(self._p)
         ok = not reasons
         # wall-clock timers: discovery and flushing are no step work (they run before simulated time)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -197,34 +154,9 @@ class RecorderNode(Node):
     def _p(self, name):
         return self.get_parameter(name).value
 
-    @staticmethod
-    def _check(name, value) -> str:
-        """Return why a parameter value is invalid, or ''."""
-        if name == "discovery_period_s" and not (0.05 <= value <= 60.0):
-            return "discovery_period_s must be in [0.05, 60] s"
-        if name == "flush_period_s" and not (0.0 < value <= 1.0):
-            return "flush_period_s must be in (0, 1] s (a SIGKILL loses at most about that much)"
-        if name == "compression" and value not in ("zstd", "none"):
-            return "compression must be 'zstd' or 'none'"
-        if name in ("max_duration_s", "max_bytes") and value < 0:
-            return f"{name} must be >= 0"
-        if name == "queue_depth" and not (1 <= value <= 100000):
-            return "queue_depth must be in [1, 100000]"
-        if name == "queue_s" and not (0.0 <= value <= 60.0):
-            return "queue_s must be in [0, 60] s (0: queue_depth only)"
-        if name == "max_rate_hz" and not (0.0 <= value <= 100000.0):
-            return "max_rate_hz must be in [0, 100000] Hz"
-        if name in ("min_free_warn_mb", "min_free_error_mb") and not (0.0 <= value <= 1.0e7):
-            return f"{name} must be in [0, 1e7] MB"
-        if name in ("topics", "exclude"):
-            bad = [t for t in value if t not in ("", "*") and not t.startswith("/")]
-            if bad:
-                return f"{name}: topic names must be absolute ('/...'), got {bad}"
-        return ""
-
     def _validate(self, params) -> SetParametersResult:
         for p in params:
-            reason = self._check(p.name, p.value)
+            reason = parameter_problem(p.name, p.value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)

@@ -1,0 +1,143 @@
+"""The recorder's core on plain data: sequence gaps, receive rate, parameter checks (no ROS graph)."""
+
+import doctest
+import subprocess
+import sys
+
+import pytest
+
+from lambda_experiments import recorder_core
+from lambda_experiments.recorder_core import TopicTally, parameter_problem, parameter_problems
+
+
+def test_the_core_loads_no_ros_and_its_examples_hold():
+    code = (
+        "import sys, doctest\n"
+        "from lambda_experiments import recorder_core\n"
+        "assert doctest.testmod(recorder_core).failed == 0\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces')))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
+    assert doctest.testmod(recorder_core).attempted > 0
+
+
+def test_the_node_module_still_exports_the_tally():
+    from lambda_experiments import recorder_node
+
+    assert recorder_node.TopicTally is TopicTally
+
+
+# -- sequence gaps
+def test_missing_numbers_are_gaps_and_a_repeated_number_is_no_message():
+    t = TopicTally()
+    taken = [t.seen(s, single_publisher=True) for s in (10, 11, 14, 14, 13, 20)]
+    assert taken == [True, True, True, False, False, True]
+    assert (t.received, t.gaps, t.last_seq) == (4, 2 + 5, 20)  # 12, 13 then 15..19 missing
+
+
+def test_the_first_number_starts_the_count_whatever_it_is():
+    t = TopicTally()
+    assert t.seen(1000, single_publisher=True)
+    assert (t.received, t.gaps) == (1, 0)
+
+
+def test_a_message_without_number_is_the_next_in_the_sequence():
+    t = TopicTally()
+    for seq in (1, None, None, 4):  # the executor took 2 and 3
+        assert t.seen(seq, single_publisher=True)
+    assert (t.received, t.gaps) == (4, 0)
+    assert not t.seen(4, single_publisher=True)
+
+
+def test_unnumbered_messages_before_any_number_count_but_start_no_sequence():
+    t = TopicTally()
+    assert t.seen(None, single_publisher=True) and t.seen(None, single_publisher=True)
+    assert (t.received, t.gaps, t.last_seq) == (2, 0, None)
+
+
+def test_several_publishers_count_no_gaps_and_refuse_no_repeat():
+    t = TopicTally()
+    for seq in (5, 1, 5, 9, 2):
+        assert t.seen(seq, single_publisher=False)
+    assert (t.received, t.gaps, t.last_seq) == (5, 0, None)
+
+
+# -- receive rate
+def test_the_rate_is_zero_until_a_whole_window_has_passed():
+    t = TopicTally()
+    assert t.rate(100.0) == 0.0
+    for _ in range(50):
+        t.seen(None, single_publisher=False)
+    assert t.rate(100.0 + recorder_core.RATE_WINDOW_S - 0.01) == 0.0
+
+
+def test_the_rate_is_messages_over_the_window_and_the_next_window_starts_afresh():
+    t = TopicTally()
+    t.rate(0.0)
+    for _ in range(400):
+        t.seen(None, single_publisher=False)
+    assert t.rate(2.0) == pytest.approx(200.0)
+    for _ in range(150):
+        t.seen(None, single_publisher=False)
+    assert t.rate(3.0) == pytest.approx(200.0)  # half a window: the last rate stands
+    assert t.rate(5.0) == pytest.approx(150.0 / 3.0)  # 150 messages over 2.0 .. 5.0 s
+    assert t.rate(7.5) == 0.0  # nothing received in that window
+
+
+# -- parameter checks
+@pytest.mark.parametrize(
+    ("name", "value", "text"),
+    [
+        ("discovery_period_s", 0.01, "discovery_period_s must be in [0.05, 60] s"),
+        ("discovery_period_s", 61.0, "discovery_period_s must be in [0.05, 60] s"),
+        ("flush_period_s", 0.0, "flush_period_s must be in (0, 1] s (a SIGKILL loses at most about that much)"),
+        ("flush_period_s", 1.5, "flush_period_s must be in (0, 1] s (a SIGKILL loses at most about that much)"),
+        ("compression", "lz4", "compression must be 'zstd' or 'none'"),
+        ("max_duration_s", -1.0, "max_duration_s must be >= 0"),
+        ("max_bytes", -1, "max_bytes must be >= 0"),
+        ("queue_depth", 0, "queue_depth must be in [1, 100000]"),
+        ("queue_depth", 100001, "queue_depth must be in [1, 100000]"),
+        ("queue_s", -0.1, "queue_s must be in [0, 60] s (0: queue_depth only)"),
+        ("max_rate_hz", 2e5, "max_rate_hz must be in [0, 100000] Hz"),
+        ("min_free_warn_mb", -1.0, "min_free_warn_mb must be in [0, 1e7] MB"),
+        ("min_free_error_mb", 2e7, "min_free_error_mb must be in [0, 1e7] MB"),
+        ("topics", ["/a", "b"], "topics: topic names must be absolute ('/...'), got ['b']"),
+        ("exclude", ["rosout"], "exclude: topic names must be absolute ('/...'), got ['rosout']"),
+    ],
+)
+def test_an_invalid_value_is_refused_with_its_reason(name, value, text):
+    assert parameter_problem(name, value) == text
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("discovery_period_s", 0.05),
+        ("flush_period_s", 1.0),
+        ("compression", "none"),
+        ("max_bytes", 0),
+        ("queue_depth", 100000),
+        ("queue_s", 0.0),
+        ("topics", [""]),
+        ("topics", ["*"]),
+        ("exclude", ["/rosout", ""]),
+        ("output_dir", "relative/dir"),  # not checked here: a bag that cannot be created is reported then
+    ],
+)
+def test_a_valid_value_passes(name, value):
+    assert parameter_problem(name, value) == ""
+
+
+def test_the_start_up_check_names_every_invalid_parameter_in_order():
+    values = dict(
+        topics=[""], exclude=["/rosout"], discovery_period_s=1.0, compression="lz4", max_duration_s=0.0,
+        max_bytes=0, flush_period_s=2.0, queue_depth=1000, queue_s=2.0, max_rate_hz=1000.0,
+        min_free_warn_mb=500.0, min_free_error_mb=50.0,
+    )  # fmt: skip
+    assert parameter_problems(values.__getitem__) == [
+        "compression must be 'zstd' or 'none'",
+        "flush_period_s must be in (0, 1] s (a SIGKILL loses at most about that much)",
+    ]
+    values.update(compression="zstd", flush_period_s=0.5)
+    assert parameter_problems(values.__getitem__) == []
