@@ -3,7 +3,8 @@
 What :class:`lambda_experiments.recorder_node.RecorderNode` decides without the graph: the
 per-topic counts of a subscription (received, sequence gaps, receive rate) and the checks of its
 parameters (the node's parameter callback and its start-up use the same function, so a bad value
-given at start is refused as one given later).
+given at start is refused as one given later), the choice of the topics to record from the parameters
+and the graph, and the depth of a subscription's queue.
 
 Examples
 --------
@@ -16,14 +17,43 @@ Examples
 "compression must be 'zstd' or 'none'"
 >>> parameter_problem("queue_depth", 1000)
 ''
+>>> wanted_topics(["*"], ["/rosout"], {"/rosout": ["rcl_interfaces/msg/Log"], "/x": ["std_msgs/msg/Float64"]}, {})
+{'/x': 'std_msgs/msg/Float64'}
+>>> subscription_depth(queue_depth=1000, queue_s=2.0, max_rate_hz=1000.0)
+2000
 """
 
 from __future__ import annotations
 
-__all__ = ["CHECKED_PARAMETERS", "RATE_WINDOW_S", "TopicTally", "parameter_problem", "parameter_problems"]
+import math
+from collections.abc import Iterable, Mapping, Sequence
+
+from lambda_common import contract
+
+__all__ = [
+    "BARRIER_PREFIX",
+    "CHECKED_PARAMETERS",
+    "CONTRACT_TYPES",
+    "MAX_QUEUE_DEPTH",
+    "RATE_WINDOW_S",
+    "TopicTally",
+    "parameter_problem",
+    "parameter_problems",
+    "subscription_depth",
+    "wanted_topics",
+]
 
 #: Window of the receive rate [s] (wall time).
 RATE_WINDOW_S = 2.0
+
+#: Largest queue of a subscription [messages].
+MAX_QUEUE_DEPTH = 100000
+
+#: {topic: message type} of the contract's topics (what ``topics: [""]`` records).
+CONTRACT_TYPES: Mapping[str, str] = {name: entry.msg_type for name, entry in contract.TOPICS.items()}
+
+#: Prefix of the lock-step barrier's per-node acknowledgements (``/lockstep/ack/<node>``): never recorded.
+BARRIER_PREFIX = contract.LOCKSTEP.name + "/"
 
 #: Node parameters with a check in :func:`parameter_problem`, in the order the node reports them.
 CHECKED_PARAMETERS = (
@@ -122,3 +152,58 @@ def parameter_problems(value_of) -> list[str]:
         One text per invalid parameter, in the order of :data:`CHECKED_PARAMETERS`.
     """
     return [reason for name in CHECKED_PARAMETERS if (reason := parameter_problem(name, value_of(name)))]
+
+
+def subscription_depth(queue_depth: int, queue_s: float, max_rate_hz: float) -> int:
+    """Return a subscription's depth: ``queue_depth``, or ``queue_s`` [s] at ``max_rate_hz`` [Hz] if that is more.
+
+    At most :data:`MAX_QUEUE_DEPTH`.
+    """
+    holds_queue_s = int(math.ceil(float(queue_s) * float(max_rate_hz)))
+    return min(max(int(queue_depth), holds_queue_s), MAX_QUEUE_DEPTH)
+
+
+def wanted_topics(
+    topics: Iterable[str], exclude: Iterable[str], graph: Mapping[str, Sequence[str]], known: Mapping[str, str]
+) -> dict[str, str]:
+    """Return {topic: message type} of what should be recorded.
+
+    Parameters
+    ----------
+    topics : iterable of str
+        The ``topics`` parameter ('' entries ignored): none left, every topic of ``known``; ``"*"`` among
+        them, every topic on the graph (its first type); otherwise these names, those neither known nor
+        on the graph left out until they appear.
+    exclude : iterable of str
+        Topics never recorded ('' entries ignored); nor are the lock-step barrier's per-node
+        acknowledgements (:data:`BARRIER_PREFIX`).
+    graph : mapping
+        {topic: [message types]} on the graph now.
+    known : mapping
+        {topic: message type} of the contract (:data:`CONTRACT_TYPES`): their type wins over the graph's.
+
+    Returns
+    -------
+    dict
+        {topic: message type}.
+    """
+    names = [t for t in topics if t]
+    if not names:
+        wanted = dict(known)
+    elif "*" in names:
+        wanted = {name: types[0] for name, types in graph.items() if types}
+    else:
+        wanted = _named_topics(names, graph, known)
+    skipped = {t for t in exclude if t}
+    return {k: v for k, v in wanted.items() if k not in skipped and not k.startswith(BARRIER_PREFIX)}
+
+
+def _named_topics(names: Iterable[str], graph: Mapping[str, Sequence[str]], known: Mapping[str, str]) -> dict[str, str]:
+    """Return {topic: message type} of the named topics whose type is known or on the graph."""
+    wanted: dict[str, str] = {}
+    for name in names:
+        if name in known:
+            wanted[name] = known[name]
+        elif graph.get(name):
+            wanted[name] = graph[name][0]
+    return wanted

@@ -62,7 +62,6 @@ one time base per bag.  WARN in the ``time`` diagnostic naming both bags.
 
 from __future__ import annotations
 
-import math
 import shutil
 import sys
 import threading
@@ -79,7 +78,14 @@ from lambda_common.runtime import run_node
 from lambda_common.time_jump import watch_backward_jumps
 from lambda_experiments.bag_writer import DISK_STOP_BYTES, DISK_WARN_BYTES, BagWriter
 from lambda_experiments.qos_convert import recording_qos, to_rosbags_qos
-from lambda_experiments.recorder_core import TopicTally, parameter_problem, parameter_problems
+from lambda_experiments.recorder_core import (
+    CONTRACT_TYPES,
+    TopicTally,
+    parameter_problem,
+    parameter_problems,
+    subscription_depth,
+    wanted_topics,
+)
 
 __all__ = ["RecorderNode", "main", "DEFAULT_EXCLUDE", "TopicTally"]
 
@@ -289,30 +295,12 @@ class RecorderNode(Node):
     # -- subscriptions
     def _wanted(self) -> dict[str, str]:
         """Return {topic: msgtype} of what should be recorded now."""
-        topics = [t for t in self._p("topics") if t]
-        exclude = set(t for t in self._p("exclude") if t)
-        graph = {name: types for name, types in self.get_topic_names_and_types()}
-        wanted: dict[str, str] = {}
-        if not topics:
-            for name, entry in contract.TOPICS.items():
-                wanted[name] = entry.msg_type
-        elif "*" in topics:
-            for name, types in graph.items():
-                if types:
-                    wanted[name] = types[0]
-        else:
-            for name in topics:
-                if name in contract.TOPICS:
-                    wanted[name] = contract.TOPICS[name].msg_type
-                elif graph.get(name):
-                    wanted[name] = graph[name][0]
-        barrier = contract.LOCKSTEP.name + "/"
-        return {k: v for k, v in wanted.items() if k not in exclude and not k.startswith(barrier)}
+        graph = dict(self.get_topic_names_and_types())
+        return wanted_topics(self._p("topics"), self._p("exclude"), graph, CONTRACT_TYPES)
 
     def _depth_for(self) -> int:
         """Queue depth: ``queue_depth``, or ``queue_s`` at ``max_rate_hz`` if that is more."""
-        want = int(math.ceil(float(self._p("queue_s")) * float(self._p("max_rate_hz"))))
-        return min(max(int(self._p("queue_depth")), want), 100000)
+        return subscription_depth(self._p("queue_depth"), self._p("queue_s"), self._p("max_rate_hz"))
 
     def _qos_for(self, topic: str):
         offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]

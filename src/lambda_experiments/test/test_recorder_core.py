@@ -6,8 +6,16 @@ import sys
 
 import pytest
 
+from lambda_common import contract as c
 from lambda_experiments import recorder_core
-from lambda_experiments.recorder_core import TopicTally, parameter_problem, parameter_problems
+from lambda_experiments.recorder_core import (
+    CONTRACT_TYPES,
+    TopicTally,
+    parameter_problem,
+    parameter_problems,
+    subscription_depth,
+    wanted_topics,
+)
 
 
 def test_the_core_loads_no_ros_and_its_examples_hold():
@@ -141,3 +149,53 @@ def test_the_start_up_check_names_every_invalid_parameter_in_order():
     ]
     values.update(compression="zstd", flush_period_s=0.5)
     assert parameter_problems(values.__getitem__) == []
+
+
+# -- which topics, how deep a queue
+FLOAT = "std_msgs/msg/Float64"
+GRAPH = {
+    "/rosout": ["rcl_interfaces/msg/Log"],
+    "/extra": [FLOAT, "std_msgs/msg/Float32"],
+    "/typeless": [],
+    c.EXHAUST_LAMBDA.name: ["some_other/msg/Type"],
+    c.LOCKSTEP.name + "/plant_sim": ["std_msgs/msg/UInt64"],
+}
+
+
+def test_by_default_every_contract_topic_is_wanted_with_its_contract_type_graph_or_not():
+    wanted = wanted_topics([""], [], GRAPH, CONTRACT_TYPES)
+    assert wanted == {name: t.msg_type for name, t in c.TOPICS.items()}
+    assert "/extra" not in wanted
+
+
+def test_a_star_takes_the_graph_with_each_first_type_but_no_barrier_acknowledgement():
+    wanted = wanted_topics(["*"], ["/rosout"], GRAPH, CONTRACT_TYPES)
+    assert wanted == {"/extra": FLOAT, c.EXHAUST_LAMBDA.name: "some_other/msg/Type"}
+
+
+def test_named_topics_are_wanted_once_their_type_is_known():
+    named = [c.EXHAUST_LAMBDA.name, "/extra", "/typeless", "/not_yet", ""]
+    wanted = wanted_topics(named, [""], GRAPH, CONTRACT_TYPES)
+    assert wanted == {c.EXHAUST_LAMBDA.name: c.EXHAUST_LAMBDA.msg_type, "/extra": FLOAT}
+
+
+def test_exclude_wins_over_a_named_topic_and_the_default_excludes_the_barrier():
+    from lambda_experiments.recorder_node import DEFAULT_EXCLUDE
+
+    assert wanted_topics(["/extra"], ["/extra"], GRAPH, CONTRACT_TYPES) == {}
+    assert c.LOCKSTEP.name in CONTRACT_TYPES
+    assert c.LOCKSTEP.name not in wanted_topics([""], DEFAULT_EXCLUDE, GRAPH, CONTRACT_TYPES)
+
+
+@pytest.mark.parametrize(
+    ("depth", "queue_s", "rate_hz", "expected"),
+    [
+        (1000, 2.0, 1000.0, 2000),  # 2 s at 1 kHz is more than 1000
+        (1000, 0.0, 1000.0, 1000),  # queue_s 0: queue_depth only
+        (50, 0.5, 33.0, 50),
+        (1, 0.01, 150.0, 2),  # 1.5 messages: rounded up
+        (10, 60.0, 100000.0, 100000),  # capped
+    ],
+)
+def test_the_queue_holds_queue_s_at_the_maximum_rate_or_queue_depth(depth, queue_s, rate_hz, expected):
+    assert subscription_depth(depth, queue_s, rate_hz) == expected
