@@ -4,7 +4,9 @@ What :class:`lambda_experiments.recorder_node.RecorderNode` decides without the 
 per-topic counts of a subscription (received, sequence gaps, receive rate) and the checks of its
 parameters (the node's parameter callback and its start-up use the same function, so a bad value
 given at start is refused as one given later), the choice of the topics to record from the parameters
-and the graph, and the depth of a subscription's queue.
+and the graph, the depth of a subscription's queue, and the texts it reports from its counts: the
+status line, the ``recorder`` diagnostic (level, message, key/values) and the losses a bag records
+as gaps.
 
 Examples
 --------
@@ -21,14 +23,18 @@ Examples
 {'/x': 'std_msgs/msg/Float64'}
 >>> subscription_depth(queue_depth=1000, queue_s=2.0, max_rate_hz=1000.0)
 2000
+>>> recorder_diagnostics(RecorderCounts(received=3, written=3, topics=1, bag="/bags/run1", files=1))[:2]
+(0, 'recording into /bags/run1')
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Mapping, Sequence
 
 from lambda_common import contract
+from lambda_common.diagnostics import ERROR, OK, WARN
 
 __all__ = [
     "BARRIER_PREFIX",
@@ -36,9 +42,14 @@ __all__ = [
     "CONTRACT_TYPES",
     "MAX_QUEUE_DEPTH",
     "RATE_WINDOW_S",
+    "RecorderCounts",
     "TopicTally",
+    "completeness_gaps",
+    "fast_topics",
     "parameter_problem",
     "parameter_problems",
+    "recorder_diagnostics",
+    "status_line",
     "subscription_depth",
     "wanted_topics",
 ]
@@ -207,3 +218,128 @@ def _named_topics(names: Iterable[str], graph: Mapping[str, Sequence[str]], know
         elif graph.get(name):
             wanted[name] = graph[name][0]
     return wanted
+
+
+# -- what the recorder reports
+@dataclasses.dataclass(frozen=True)
+class RecorderCounts:
+    """The recorder's state at one moment as plain data: what its ``recorder`` diagnostic says.
+
+    Attributes
+    ----------
+    received, written : int
+        Messages received since the current bag was opened / written into it.
+    lost, write_errors : int
+        DDS message-lost events / messages (and flushes) the bag writer refused.
+    topics : int
+        Subscriptions.
+    bag : str
+        Directory of the bag being written ('': not recording).
+    files : int
+        Files of that bag so far.
+    tallies : mapping
+        {topic: :class:`TopicTally`}.
+    depth : int
+        Depth of every subscription's queue [messages].
+    queue_s : float
+        Span the queues should hold [s] (the ``queue_s`` parameter).
+    last_error, finalise_error, problem : str
+        The last write or subscription error, why the last bag could not be finalised, why the
+        recorder does not record ('cannot ...': an ERROR, else a WARN); '' if none.
+    """
+
+    received: int = 0
+    written: int = 0
+    lost: int = 0
+    write_errors: int = 0
+    topics: int = 0
+    bag: str = ""
+    files: int = 0
+    tallies: Mapping[str, TopicTally] = dataclasses.field(default_factory=dict)
+    depth: int = 1000
+    queue_s: float = 2.0
+    last_error: str = ""
+    finalise_error: str = ""
+    problem: str = ""
+
+    @property
+    def gaps(self) -> int:
+        """Messages missing in the publishers' sequence numbers, over all topics."""
+        return sum(t.gaps for t in self.tallies.values())
+
+
+def status_line(bag: str, topics: int, received: int, written: int) -> str:
+    """Return the one-line summary of the recording state (``bag`` '': not recording)."""
+    return f"{bag or 'not recording'}; topics {topics}; received {received}; written {written}"
+
+
+def fast_topics(tallies: Mapping[str, TopicTally], depth: int, queue_s: float) -> list[str]:
+    """Return ``"<topic> (<rate> Hz)"`` of every topic that comes faster than ``depth`` messages per ``queue_s``."""
+    return [f"{t} ({n.rate_hz:.0f} Hz)" for t, n in sorted(tallies.items()) if n.rate_hz * queue_s > depth]
+
+
+def recorder_diagnostics(counts: RecorderCounts) -> tuple[int, str, dict[str, object]]:
+    """Return the ``recorder`` diagnostic: level, message and key/values.
+
+    The level is the worst of: ERROR when the bag could not be finalised, the recorder cannot
+    record or the writer refused messages; WARN when it is not configured, messages are missing
+    (DDS losses, sequence gaps: the bag is not complete) or a topic comes faster than its queue
+    holds ``queue_s`` of; else OK.
+    """
+    fast = fast_topics(counts.tallies, counts.depth, counts.queue_s)
+    level, message = _level_and_message(counts, fast)
+    return level, message, _diagnostic_values(counts)
+
+
+def _level_and_message(counts: RecorderCounts, fast: list[str]) -> tuple[int, str]:
+    """Return the level and message of the ``recorder`` diagnostic, the most severe reason first."""
+    if counts.finalise_error:
+        return ERROR, counts.finalise_error
+    if counts.problem:
+        return (ERROR if counts.problem.startswith("cannot") else WARN), counts.problem
+    if counts.write_errors:
+        return ERROR, f"{counts.write_errors} write errors; last: {counts.last_error}"
+    if counts.lost or counts.gaps:
+        return WARN, f"messages missing: {counts.lost} lost, {counts.gaps} gaps (the bag is not complete)"
+    if fast:
+        held = f"queue of {counts.depth} holds less than {counts.queue_s:g} s of {', '.join(fast)}"
+        return WARN, f"{held}: raise max_rate_hz"
+    return OK, f"recording into {counts.bag}"
+
+
+def _diagnostic_values(counts: RecorderCounts) -> dict[str, object]:
+    """Return the key/values of the ``recorder`` diagnostic (per-topic losses only where non-zero)."""
+    recording = bool(counts.bag)
+    values: dict[str, object] = dict(
+        received=counts.received,
+        written=counts.written,
+        not_written=counts.received - counts.written if recording else 0,
+        lost=counts.lost,
+        write_errors=counts.write_errors,
+        topics=counts.topics,
+        bag=counts.bag,
+        files=counts.files if recording else 0,
+        gaps=counts.gaps,
+    )
+    for topic, tally in sorted(counts.tallies.items()):
+        if tally.lost:
+            values[f"lost.{topic}"] = tally.lost
+        if tally.gaps:
+            values[f"gaps.{topic}"] = tally.gaps
+    if counts.last_error:
+        values["last_error"] = counts.last_error
+    return values
+
+
+def completeness_gaps(tallies: Mapping[str, TopicTally]) -> list[tuple[str, int, str]]:
+    """Return ``(topic, count, reason)`` of every loss a bag records as a gap (by topic).
+
+    A DDS loss is also a sequence gap where those are counted: only the losses beyond the gaps add.
+    """
+    gaps = []
+    for topic, tally in sorted(tallies.items()):
+        if tally.gaps:
+            gaps.append((topic, tally.gaps, "missing in the publisher's sequence numbers (not received)"))
+        if tally.lost > tally.gaps:
+            gaps.append((topic, tally.lost - tally.gaps, "lost before the recorder (QoS message-lost event)"))
+    return gaps

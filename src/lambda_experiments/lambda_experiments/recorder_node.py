@@ -80,9 +80,13 @@ from lambda_experiments.bag_writer import DISK_STOP_BYTES, DISK_WARN_BYTES, BagW
 from lambda_experiments.qos_convert import recording_qos, to_rosbags_qos
 from lambda_experiments.recorder_core import (
     CONTRACT_TYPES,
+    RecorderCounts,
     TopicTally,
+    completeness_gaps,
     parameter_problem,
     parameter_problems,
+    recorder_diagnostics,
+    status_line,
     subscription_depth,
     wanted_topics,
 )
@@ -265,11 +269,8 @@ class RecorderNode(Node):
 
     def _record_gaps(self, bag: BagWriter) -> None:
         """Hand the per-topic losses to the writer: they go into the bag's completeness record."""
-        for topic, tally in sorted(self._tally.items()):
-            if tally.gaps:
-                bag.record_gap(topic, tally.gaps, "missing in the publisher's sequence numbers (not received)")
-            if tally.lost > tally.gaps:  # a DDS loss is also a sequence gap where those are counted
-                bag.record_gap(topic, tally.lost - tally.gaps, "lost before the recorder (QoS message-lost event)")
+        for topic, count, reason in completeness_gaps(self._tally):
+            bag.record_gap(topic, count, reason)
 
     def _on_time_jump(self, _before, _now, text: str) -> None:
         """Clock jump (lambda_common.time_jump): continue in a new bag so that each bag has one time base."""
@@ -487,45 +488,29 @@ class RecorderNode(Node):
     def status_line(self) -> str:
         """One-line summary of the recording state."""
         bag = self._bag
-        where = str(bag.path) if bag is not None else "not recording"
-        return f"{where}; topics {len(self._subs)}; received {self.received}; written {self.written}"
+        return status_line(str(bag.path) if bag is not None else "", len(self._subs), self.received, self.written)
 
-    def _update_diagnostics(self) -> None:
+    def _counts(self) -> RecorderCounts:
+        """Return the state the ``recorder`` diagnostic is made of."""
         bag = self._bag
-        values = dict(
+        return RecorderCounts(
             received=self.received,
             written=self.written,
-            not_written=self.received - self.written if bag is not None else 0,
             lost=self._lost,
             write_errors=self._write_errors,
             topics=len(self._subs),
             bag=str(bag.path) if bag is not None else "",
             files=len(bag.files) if bag is not None else 0,
+            tallies=self._tally,
+            depth=self._depth_for(),
+            queue_s=float(self._p("queue_s")),
+            last_error=self._last_error,
+            finalise_error=self.finalise_error,
+            problem=self._problem,
         )
-        gaps = sum(t.gaps for t in self._tally.values())
-        values["gaps"] = gaps
-        depth, queue_s = self._depth_for(), float(self._p("queue_s"))
-        fast = [f"{t} ({n.rate_hz:.0f} Hz)" for t, n in sorted(self._tally.items()) if n.rate_hz * queue_s > depth]
-        for topic, tally in sorted(self._tally.items()):
-            if tally.lost:
-                values[f"lost.{topic}"] = tally.lost
-            if tally.gaps:
-                values[f"gaps.{topic}"] = tally.gaps
-        if self._last_error:
-            values["last_error"] = self._last_error
-        if self.finalise_error:
-            level, message = ERROR, self.finalise_error
-        elif self._problem:
-            level, message = (ERROR if self._problem.startswith("cannot") else WARN), self._problem
-        elif self._write_errors:
-            level, message = ERROR, f"{self._write_errors} write errors; last: {self._last_error}"
-        elif self._lost or gaps:
-            level, message = WARN, f"messages missing: {self._lost} lost, {gaps} gaps (the bag is not complete)"
-        elif fast:
-            level = WARN
-            message = f"queue of {depth} holds less than {queue_s:g} s of {', '.join(fast)}: raise max_rate_hz"
-        else:
-            level, message = OK, f"recording into {values['bag']}"
+
+    def _update_diagnostics(self) -> None:
+        level, message, values = recorder_diagnostics(self._counts())
         self.diagnostics.set("recorder", level, message, **values)
 
     def destroy_node(self):

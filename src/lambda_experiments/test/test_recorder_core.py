@@ -1,4 +1,4 @@
-"""The recorder's core on plain data: sequence gaps, receive rate, parameter checks (no ROS graph)."""
+"""The recorder's core on plain data: sequence gaps, receive rate, parameter checks, topic choice, diagnostics."""
 
 import doctest
 import subprocess
@@ -7,12 +7,17 @@ import sys
 import pytest
 
 from lambda_common import contract as c
+from lambda_common.diagnostics import ERROR, OK, WARN
 from lambda_experiments import recorder_core
 from lambda_experiments.recorder_core import (
     CONTRACT_TYPES,
+    RecorderCounts,
     TopicTally,
+    completeness_gaps,
     parameter_problem,
     parameter_problems,
+    recorder_diagnostics,
+    status_line,
     subscription_depth,
     wanted_topics,
 )
@@ -199,3 +204,74 @@ def test_exclude_wins_over_a_named_topic_and_the_default_excludes_the_barrier():
 )
 def test_the_queue_holds_queue_s_at_the_maximum_rate_or_queue_depth(depth, queue_s, rate_hz, expected):
     assert subscription_depth(depth, queue_s, rate_hz) == expected
+
+
+# -- diagnostics from counts
+def _tally(received=0, gaps=0, lost=0, rate_hz=0.0) -> TopicTally:
+    t = TopicTally()
+    t.received, t.gaps, t.lost, t.rate_hz = received, gaps, lost, rate_hz
+    return t
+
+
+def _counts(**kw) -> RecorderCounts:
+    base = dict(received=10, written=10, topics=2, bag="/bags/run", files=1, depth=2000, queue_s=2.0)
+    return RecorderCounts(**{**base, **kw})
+
+
+def test_a_complete_recording_is_ok_with_its_counts():
+    tallies = {"/a": _tally(6, rate_hz=100.0), "/b": _tally(4)}
+    level, message, values = recorder_diagnostics(_counts(received=10, written=9, tallies=tallies))
+    assert (level, message) == (OK, "recording into /bags/run")
+    assert values == dict(
+        received=10, written=9, not_written=1, lost=0, write_errors=0, topics=2, bag="/bags/run", files=1, gaps=0
+    )
+
+
+def test_missing_messages_are_a_warn_with_per_topic_counts_where_not_zero():
+    tallies = {"/b": _tally(5, gaps=3), "/a": _tally(5, lost=2), "/c": _tally(5)}
+    level, message, values = recorder_diagnostics(_counts(lost=2, tallies=tallies))
+    assert (level, message) == (WARN, "messages missing: 2 lost, 3 gaps (the bag is not complete)")
+    assert values["gaps"] == 3 and values["lost"] == 2
+    per_topic = [k for k in values if "." in k]
+    assert per_topic == ["lost./a", "gaps./b"]  # by topic; /c has nothing to say
+    assert values["lost./a"] == 2 and values["gaps./b"] == 3
+
+
+def test_a_topic_faster_than_its_queue_holds_is_a_warn_naming_it():
+    tallies = {"/slow": _tally(rate_hz=500.0), "/fast": _tally(rate_hz=1500.4)}
+    level, message, _ = recorder_diagnostics(_counts(tallies=tallies, depth=2000, queue_s=2.0))
+    assert (level, message) == (WARN, "queue of 2000 holds less than 2 s of /fast (1500 Hz): raise max_rate_hz")
+    assert recorder_diagnostics(_counts(tallies={"/x": _tally(rate_hz=1000.0)}))[0] == OK  # exactly full
+
+
+def test_the_most_severe_reason_is_the_message():
+    lossy = dict(lost=1, tallies={"/a": _tally(gaps=2, rate_hz=1e5)})
+    write = recorder_diagnostics(_counts(write_errors=4, last_error="/a: disk", **lossy))
+    assert write[:2] == (ERROR, "4 write errors; last: /a: disk") and write[2]["last_error"] == "/a: disk"
+    cannot = recorder_diagnostics(_counts(problem="cannot create bag /x: denied", write_errors=4, **lossy))
+    assert cannot[:2] == (ERROR, "cannot create bag /x: denied")
+    unset = recorder_diagnostics(_counts(problem="output_dir not set: not recording", write_errors=4, **lossy))
+    assert unset[:2] == (WARN, "output_dir not set: not recording")
+    final = recorder_diagnostics(_counts(finalise_error="could not finalise bag /b", problem="cannot x", **lossy))
+    assert final[:2] == (ERROR, "could not finalise bag /b")
+
+
+def test_without_a_bag_nothing_is_unwritten_and_there_are_no_files():
+    counts = _counts(received=7, written=0, bag="", files=3, problem="output_dir not set: not recording")
+    _, _, values = recorder_diagnostics(counts)
+    assert (values["received"], values["not_written"], values["files"], values["bag"]) == (7, 0, 0, "")
+
+
+def test_the_status_line_says_where_and_how_much():
+    assert status_line("/bags/run", 3, 120, 118) == "/bags/run; topics 3; received 120; written 118"
+    assert status_line("", 0, 0, 0) == "not recording; topics 0; received 0; written 0"
+
+
+def test_a_bag_records_gaps_and_only_the_losses_beyond_them():
+    tallies = {"/b": _tally(gaps=3, lost=5), "/a": _tally(gaps=2, lost=1), "/c": _tally(lost=4), "/d": _tally(9)}
+    assert [(topic, n, reason.split(" ")[0]) for topic, n, reason in completeness_gaps(tallies)] == [
+        ("/a", 2, "missing"),
+        ("/b", 3, "missing"),
+        ("/b", 2, "lost"),
+        ("/c", 4, "lost"),
+    ]
