@@ -1,12 +1,13 @@
 """The recorder's bookkeeping on plain data (pure: no ROS).
 
-What :class:`lambda_experiments.recorder_node.RecorderNode` decides without the graph: the
-per-topic counts of a subscription (received, sequence gaps, receive rate) and the checks of its
-parameters (the node's parameter callback and its start-up use the same function, so a bad value
-given at start is refused as one given later), the choice of the topics to record from the parameters
-and the graph, the depth of a subscription's queue, and the texts it reports from its counts: the
-status line, the ``recorder`` diagnostic (level, message, key/values) and the losses a bag records
-as gaps.
+What :class:`lambda_experiments.recorder_node.RecorderNode` decides without the graph: its
+parameters' defaults and checks (the node's parameter callback and its start-up use the same
+function, so a bad value given at start is refused as one given later), the directory of a new bag,
+the choice of the topics to record from the parameters and the graph, the depth of a
+subscription's queue, the per-topic counts of a subscription (received, sequence gaps, receive
+rate), and the texts it reports from its counts: the status line, the ``recorder`` diagnostic
+(level, message, key/values) and the losses a bag records as gaps; in lock-step, the simulated
+time each message is logged with (:class:`StepLabels`).
 
 Examples
 --------
@@ -32,20 +33,26 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
 
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN
+from lambda_experiments.bag_writer import DISK_STOP_BYTES, DISK_WARN_BYTES
 
 __all__ = [
     "BARRIER_PREFIX",
     "CHECKED_PARAMETERS",
     "CONTRACT_TYPES",
+    "DEFAULT_EXCLUDE",
     "MAX_QUEUE_DEPTH",
+    "PARAMETER_DEFAULTS",
     "RATE_WINDOW_S",
     "RecorderCounts",
+    "StepLabels",
     "TopicTally",
     "completeness_gaps",
     "fast_topics",
+    "fresh_bag_path",
     "parameter_problem",
     "parameter_problems",
     "recorder_diagnostics",
@@ -65,6 +72,27 @@ CONTRACT_TYPES: Mapping[str, str] = {name: entry.msg_type for name, entry in con
 
 #: Prefix of the lock-step barrier's per-node acknowledgements (``/lockstep/ack/<node>``): never recorded.
 BARRIER_PREFIX = contract.LOCKSTEP.name + "/"
+
+#: Graph infrastructure topics not recorded unless listed explicitly (the lock-step barrier's
+#: acknowledgements are infrastructure too, ``/lockstep/ack`` and ``/lockstep/ack/<node>``).
+DEFAULT_EXCLUDE = ["/rosout", "/parameter_events", contract.LOCKSTEP.name]
+
+#: Every node parameter and its default (their meaning: :mod:`lambda_experiments.recorder_node`).
+PARAMETER_DEFAULTS = {
+    "output_dir": "",
+    "topics": [""],
+    "exclude": DEFAULT_EXCLUDE,
+    "discovery_period_s": 1.0,
+    "compression": "zstd",
+    "max_duration_s": 0.0,
+    "max_bytes": 0,
+    "flush_period_s": 0.5,
+    "queue_depth": 1000,
+    "queue_s": 2.0,
+    "max_rate_hz": 1000.0,
+    "min_free_warn_mb": DISK_WARN_BYTES / 1e6,
+    "min_free_error_mb": DISK_STOP_BYTES / 1e6,
+}
 
 #: Node parameters with a check in :func:`parameter_problem`, in the order the node reports them.
 CHECKED_PARAMETERS = (
@@ -124,6 +152,35 @@ class TopicTally:
         return self.rate_hz
 
 
+class StepLabels:
+    """Lock-step: the simulated time [ns] each message is logged with (pure).
+
+    A message belongs to the step announced last.  One taken before its step's announcement
+    arrived (the announcement is still on its way) waits and is labelled with the step announced
+    next.
+    """
+
+    def __init__(self):
+        self._waiting: list[tuple[str, bytes]] = []
+
+    @property
+    def waiting(self) -> int:
+        """Messages waiting for their step's announcement."""
+        return len(self._waiting)
+
+    def label(self, topic: str, data, step_ns: int | None) -> list[tuple[str, int, bytes]]:
+        """Return ``(topic, stamp [ns], data)`` to write now: none while the step is unknown (``step_ns`` None)."""
+        if step_ns is None:
+            self._waiting.append((topic, bytes(data)))
+            return []
+        return [(topic, step_ns, data)]
+
+    def release(self, t_ns: int) -> list[tuple[str, int, bytes]]:
+        """Return every waiting message labelled with ``t_ns`` [ns] (a step announced, or the bag closed)."""
+        waiting, self._waiting = self._waiting, []
+        return [(topic, t_ns, data) for topic, data in waiting]
+
+
 def parameter_problem(name: str, value) -> str:
     """Return why ``value`` is not acceptable for recorder parameter ``name``, or ''."""
     if name == "discovery_period_s" and not (0.05 <= value <= 60.0):
@@ -163,6 +220,27 @@ def parameter_problems(value_of) -> list[str]:
         One text per invalid parameter, in the order of :data:`CHECKED_PARAMETERS`.
     """
     return [reason for name in CHECKED_PARAMETERS if (reason := parameter_problem(name, value_of(name)))]
+
+
+def fresh_bag_path(output_dir: str, stamp: str) -> Path:
+    """Return the bag directory to create: ``output_dir`` if it does not exist, else a free sibling.
+
+    Parameters
+    ----------
+    output_dir : str
+        The ``output_dir`` parameter (``~`` expanded).
+    stamp : str
+        Local time as ``YYYYmmdd-HHMMSS``: an existing ``output_dir`` gets ``_<stamp>``, and
+        ``_2``, ``_3``... after that when several bags start in one second (time jumps).
+    """
+    path = Path(output_dir).expanduser()
+    if not path.exists():
+        return path
+    stem = f"{path.name}_{stamp}"
+    path, k = path.with_name(stem), 2
+    while path.exists():
+        path, k = path.with_name(f"{stem}_{k}"), k + 1
+    return path
 
 
 def subscription_depth(queue_depth: int, queue_s: float, max_rate_hz: float) -> int:

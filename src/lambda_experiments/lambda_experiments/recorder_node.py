@@ -76,13 +76,17 @@ from lambda_common import contract, intra, lockstep
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
 from lambda_common.time_jump import watch_backward_jumps
-from lambda_experiments.bag_writer import DISK_STOP_BYTES, DISK_WARN_BYTES, BagWriter
+from lambda_experiments.bag_writer import BagWriter
 from lambda_experiments.qos_convert import recording_qos, to_rosbags_qos
 from lambda_experiments.recorder_core import (
     CONTRACT_TYPES,
+    DEFAULT_EXCLUDE,
+    PARAMETER_DEFAULTS,
     RecorderCounts,
+    StepLabels,
     TopicTally,
     completeness_gaps,
+    fresh_bag_path,
     parameter_problem,
     parameter_problems,
     recorder_diagnostics,
@@ -92,10 +96,6 @@ from lambda_experiments.recorder_core import (
 )
 
 __all__ = ["RecorderNode", "main", "DEFAULT_EXCLUDE", "TopicTally"]
-
-#: Graph infrastructure topics not recorded unless listed explicitly (the lock-step barrier's
-#: acknowledgements are infrastructure too, ``/lockstep/ack`` and ``/lockstep/ack/<node>``).
-DEFAULT_EXCLUDE = ["/rosout", "/parameter_events", contract.LOCKSTEP.name]
 
 
 class RecorderNode(Node):
@@ -111,22 +111,11 @@ class RecorderNode(Node):
         super().__init__("recorder", **kwargs)
         # lock-step: the last stage; it takes its messages itself and counts them in _on_message
         self._lockstep = lockstep.Participant(self, stage=lockstep.LAST, track_subscriptions=False)
-        self._pending: list[tuple[str, bytes]] = []  # lock-step: taken before their step was announced
+        self._labels = StepLabels()  # lock-step: the step each message is logged with
         self._lockstep.on_step(self._on_step)
         self.finalise_error = ""
-        self.declare_parameter("output_dir", "")
-        self.declare_parameter("topics", [""])
-        self.declare_parameter("exclude", DEFAULT_EXCLUDE)
-        self.declare_parameter("discovery_period_s", 1.0)
-        self.declare_parameter("compression", "zstd")
-        self.declare_parameter("max_duration_s", 0.0)
-        self.declare_parameter("max_bytes", 0)
-        self.declare_parameter("flush_period_s", 0.5)
-        self.declare_parameter("queue_depth", 1000)
-        self.declare_parameter("queue_s", 2.0)
-        self.declare_parameter("max_rate_hz", 1000.0)
-        self.declare_parameter("min_free_warn_mb", DISK_WARN_BYTES / 1e6)
-        self.declare_parameter("min_free_error_mb", DISK_STOP_BYTES / 1e6)
+        for name, default in PARAMETER_DEFAULTS.items():
+            self.declare_parameter(name, default)
         self._tally: dict[str, TopicTally] = {}
         self._disk_level = OK
         self._lock = threading.RLock()
@@ -209,12 +198,7 @@ class RecorderNode(Node):
                 self._problem = "output_dir not set: not recording (set the parameter output_dir)"
                 self._update_diagnostics()
                 return None
-            path = Path(output_dir).expanduser()
-            if path.exists():
-                stem = f"{path.name}_{time.strftime('%Y%m%d-%H%M%S')}"
-                path, k = path.with_name(stem), 2
-                while path.exists():  # several bags in one second (time jumps)
-                    path, k = path.with_name(f"{stem}_{k}"), k + 1
+            path = fresh_bag_path(output_dir, time.strftime("%Y%m%d-%H%M%S"))
             try:
                 path.parent.mkdir(parents=True, exist_ok=True)
                 self._bag = BagWriter(
@@ -252,9 +236,8 @@ class RecorderNode(Node):
             bag, self._bag = self._bag, None
             if bag is None:
                 return None
-            for topic, data in self._pending:  # lock-step: a step that was never announced
-                self._write(bag, topic, self.get_clock().now().nanoseconds, data)
-            self._pending = []
+            if self._labels.waiting:  # lock-step: a step that was never announced
+                self._write_all(bag, self._labels.release(self.get_clock().now().nanoseconds))
             self._record_gaps(bag)
             try:
                 info = bag.close()
@@ -410,15 +393,10 @@ class RecorderNode(Node):
                     return  # a number seen before: not a new message
             self._received[topic] = self._received.get(topic, 0) + 1
             bag = self._bag
-            if bag is not None:
-                if self._lockstep.enabled:
-                    step = self._lockstep.step_ns
-                    if step is None:  # the step's announcement is still on its way: it comes first
-                        self._pending.append((topic, bytes(data)))
-                    else:
-                        self._write(bag, topic, step, data)
-                else:
-                    self._write(bag, topic, self.get_clock().now().nanoseconds, data)
+            if bag is not None and self._lockstep.enabled:  # logged with its step's time (which may be on its way)
+                self._write_all(bag, self._labels.label(topic, data, self._lockstep.step_ns))
+            elif bag is not None:
+                self._write(bag, topic, self.get_clock().now().nanoseconds, data)
         if self._lockstep.enabled:
             self._lockstep.taken(topic)
 
@@ -436,14 +414,18 @@ class RecorderNode(Node):
             self._write_errors += 1
             self._last_error = f"{topic}: {exc}"
 
+    def _write_all(self, bag: BagWriter, labelled) -> None:
+        """Write ``(topic, stamp [ns], data)`` messages."""
+        for topic, stamp, data in labelled:
+            self._write(bag, topic, stamp, data)
+
     def _on_step(self, t_ns: int) -> None:
         """Lock-step: a step was announced; what arrived before its announcement belongs to it."""
         with self._lock:
-            pending, self._pending = self._pending, []
+            labelled = self._labels.release(t_ns)
             bag = self._bag
             if bag is not None:
-                for topic, data in pending:
-                    self._write(bag, topic, t_ns, data)
+                self._write_all(bag, labelled)
 
     # -- periodic work
     def _on_flush_timer(self) -> None:

@@ -11,9 +11,12 @@ from lambda_common.diagnostics import ERROR, OK, WARN
 from lambda_experiments import recorder_core
 from lambda_experiments.recorder_core import (
     CONTRACT_TYPES,
+    PARAMETER_DEFAULTS,
     RecorderCounts,
+    StepLabels,
     TopicTally,
     completeness_gaps,
+    fresh_bag_path,
     parameter_problem,
     parameter_problems,
     recorder_diagnostics,
@@ -275,3 +278,44 @@ def test_a_bag_records_gaps_and_only_the_losses_beyond_them():
         ("/b", 2, "lost"),
         ("/c", 4, "lost"),
     ]
+
+
+# -- lock-step labels
+def test_a_message_of_an_announced_step_is_written_at_once_with_that_step():
+    labels = StepLabels()
+    assert labels.label("/a", b"x", 5_000_000) == [("/a", 5_000_000, b"x")]
+    assert labels.waiting == 0
+
+
+def test_messages_before_their_announcement_wait_and_take_the_next_step():
+    labels = StepLabels()
+    data = bytearray(b"one")
+    assert labels.label("/a", data, None) == [] and labels.label("/b", b"two", None) == []
+    data[:] = b"new"  # the caller's buffer is reused: what waits is a copy
+    assert labels.waiting == 2
+    assert labels.release(7_000_000) == [("/a", 7_000_000, b"one"), ("/b", 7_000_000, b"two")]
+    assert labels.waiting == 0 and labels.release(8_000_000) == []
+
+
+# -- parameters' defaults, a new bag's directory
+def test_every_default_passes_its_own_check():
+    assert set(recorder_core.CHECKED_PARAMETERS) <= set(PARAMETER_DEFAULTS)
+    assert parameter_problems(PARAMETER_DEFAULTS.__getitem__) == []
+    assert PARAMETER_DEFAULTS["exclude"] == ["/rosout", "/parameter_events", c.LOCKSTEP.name]
+
+
+def test_a_new_bag_takes_output_dir_if_free_else_a_stamped_sibling(tmp_path):
+    out = tmp_path / "bag"
+    assert fresh_bag_path(str(out), "20260101-120000") == out
+    out.mkdir()
+    first = fresh_bag_path(str(out), "20260101-120000")
+    assert first == tmp_path / "bag_20260101-120000"
+    first.mkdir()  # a second bag in the same second (a time jump)
+    assert fresh_bag_path(str(out), "20260101-120000") == tmp_path / "bag_20260101-120000_2"
+    (tmp_path / "bag_20260101-120000_2").mkdir()
+    assert fresh_bag_path(str(out), "20260101-120000") == tmp_path / "bag_20260101-120000_3"
+
+
+def test_a_new_bag_under_home_is_expanded(monkeypatch, tmp_path):
+    monkeypatch.setenv("HOME", str(tmp_path))
+    assert fresh_bag_path("~/bags/run", "20260101-120000") == tmp_path / "bags" / "run"
