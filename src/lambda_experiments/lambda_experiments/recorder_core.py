@@ -1,13 +1,16 @@
 """The recorder's bookkeeping on plain data (pure: no ROS).
 
-What :class:`lambda_experiments.recorder_node.RecorderNode` decides without the graph: its
-parameters' defaults and checks (the node's parameter callback and its start-up use the same
-function, so a bad value given at start is refused as one given later), the directory of a new bag,
-the choice of the topics to record from the parameters and the graph, the depth of a
-subscription's queue, the per-topic counts of a subscription (received, sequence gaps, receive
-rate), and the texts it reports from its counts: the status line, the ``recorder`` diagnostic
-(level, message, key/values) and the losses a bag records as gaps; in lock-step, the simulated
-time each message is logged with (:class:`StepLabels`).
+What :class:`lambda_experiments.recorder_node.RecorderNode` decides without the graph:
+
+* its parameters: defaults and checks (the node's parameter callback and its start-up use the same
+  function, so a bad value given at start is refused as one given later), the options of its bag
+  writer, the directory of a new bag;
+* its subscriptions: the topics to record from the parameters and the graph, the subscriptions to
+  make and to drop, the depth of their queues;
+* its counts: per topic received, sequence gaps, receive rate (:class:`TopicTally`); in lock-step,
+  the simulated time each message is logged with (:class:`StepLabels`);
+* what it reports from those counts: the status line, the ``recorder`` diagnostic (level, message,
+  key/values), the ``disk`` diagnostic and the losses a bag records as gaps.
 
 Examples
 --------
@@ -50,13 +53,17 @@ __all__ = [
     "RecorderCounts",
     "StepLabels",
     "TopicTally",
+    "bag_writer_options",
     "completeness_gaps",
+    "disk_diagnostic",
     "fast_topics",
+    "first_problem",
     "fresh_bag_path",
     "parameter_problem",
     "parameter_problems",
     "recorder_diagnostics",
     "status_line",
+    "subscription_changes",
     "subscription_depth",
     "wanted_topics",
 ]
@@ -206,6 +213,14 @@ def parameter_problem(name: str, value) -> str:
     return ""
 
 
+def first_problem(named_values: Iterable[tuple[str, object]]) -> str:
+    """Return the problem of the first invalid ``(name, value)`` of a parameter change, or '' if all are valid."""
+    for name, value in named_values:
+        if reason := parameter_problem(name, value):
+            return reason
+    return ""
+
+
 def parameter_problems(value_of) -> list[str]:
     """Return the problems of every checked parameter (empty: all valid).
 
@@ -220,6 +235,30 @@ def parameter_problems(value_of) -> list[str]:
         One text per invalid parameter, in the order of :data:`CHECKED_PARAMETERS`.
     """
     return [reason for name in CHECKED_PARAMETERS if (reason := parameter_problem(name, value_of(name)))]
+
+
+def bag_writer_options(value_of) -> dict[str, object]:
+    """Return the :class:`~lambda_experiments.bag_writer.BagWriter` options the parameters give.
+
+    Parameters
+    ----------
+    value_of : callable
+        ``value_of(name)`` gives the current value of parameter ``name``.
+
+    Returns
+    -------
+    dict
+        ``compression``, ``max_duration_s`` [s], ``max_bytes`` [B], ``disk_warn_bytes`` and
+        ``disk_stop_bytes`` [B] (the WARN threshold is never below the reserve).
+    """
+    warn_mb, stop_mb = float(value_of("min_free_warn_mb")), float(value_of("min_free_error_mb"))
+    return dict(
+        compression=value_of("compression"),
+        max_duration_s=value_of("max_duration_s"),
+        max_bytes=value_of("max_bytes"),
+        disk_warn_bytes=int(max(warn_mb, stop_mb) * 1e6),
+        disk_stop_bytes=int(stop_mb * 1e6),
+    )
 
 
 def fresh_bag_path(output_dir: str, stamp: str) -> Path:
@@ -250,6 +289,23 @@ def subscription_depth(queue_depth: int, queue_s: float, max_rate_hz: float) -> 
     """
     holds_queue_s = int(math.ceil(float(queue_s) * float(max_rate_hz)))
     return min(max(int(queue_depth), holds_queue_s), MAX_QUEUE_DEPTH)
+
+
+def subscription_changes(
+    subscribed: Mapping[str, tuple[str, object]], wanted: Mapping[str, tuple[str, object]]
+) -> tuple[list[str], list[str]]:
+    """Return the topics to unsubscribe from and those to subscribe to (in the order of ``wanted``).
+
+    Parameters
+    ----------
+    subscribed, wanted : mapping
+        {topic: (message type, QoS key)} of the subscriptions there are / there should be.  A
+        subscription no longer wanted, or wanted with another type or QoS, is dropped; one wanted
+        and not there with that type and QoS is made.
+    """
+    drop = [topic for topic, have in subscribed.items() if wanted.get(topic) != have]
+    make = [topic for topic, want in wanted.items() if subscribed.get(topic) != want]
+    return drop, make
 
 
 def wanted_topics(
@@ -407,6 +463,31 @@ def _diagnostic_values(counts: RecorderCounts) -> dict[str, object]:
     if counts.last_error:
         values["last_error"] = counts.last_error
     return values
+
+
+def disk_diagnostic(level: int, message: str, free_bytes: int, seconds_left: float | None):
+    """Return the ``disk`` diagnostic (level, message, key/values) of the bag writer's free-space status.
+
+    Parameters
+    ----------
+    level : int
+        The writer's level: 0 OK, 1 WARN, 2 ERROR (others are clamped to that range).
+    message : str
+        The writer's one line.
+    free_bytes : int
+        Free bytes of the bag's file system [B].
+    seconds_left : float or None
+        Time until the reserve is reached [s] (None: rate unknown).
+
+    Returns
+    -------
+    tuple
+        ``(level, message, {"free_mb": ..., "seconds_left": ...})``: free space in MB with one
+        decimal, seconds left whole ('' if unknown).
+    """
+    level = (OK, WARN, ERROR)[min(max(int(level), 0), 2)]
+    left = "" if seconds_left is None else f"{seconds_left:.0f}"
+    return level, message, dict(free_mb=f"{free_bytes / 1e6:.1f}", seconds_left=left)
 
 
 def completeness_gaps(tallies: Mapping[str, TopicTally]) -> list[tuple[str, int, str]]:

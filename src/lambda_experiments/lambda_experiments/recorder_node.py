@@ -85,12 +85,15 @@ from lambda_experiments.recorder_core import (
     RecorderCounts,
     StepLabels,
     TopicTally,
+    bag_writer_options,
     completeness_gaps,
+    disk_diagnostic,
+    first_problem,
     fresh_bag_path,
-    parameter_problem,
     parameter_problems,
     recorder_diagnostics,
     status_line,
+    subscription_changes,
     subscription_depth,
     wanted_topics,
 )
@@ -154,11 +157,8 @@ class RecorderNode(Node):
         return self.get_parameter(name).value
 
     def _validate(self, params) -> SetParametersResult:
-        for p in params:
-            reason = parameter_problem(p.name, p.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
+        reason = first_problem((p.name, p.value) for p in params)
+        return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_parameters_set(self, params) -> None:
         names = {p.name for p in params}
@@ -203,13 +203,9 @@ class RecorderNode(Node):
                 path.parent.mkdir(parents=True, exist_ok=True)
                 self._bag = BagWriter(
                     path,
-                    compression=self._p("compression"),
-                    max_duration_s=self._p("max_duration_s"),
-                    max_bytes=self._p("max_bytes"),
                     custom_data={"recorder": self.get_fully_qualified_name()},
-                    disk_warn_bytes=int(max(self._p("min_free_warn_mb"), self._p("min_free_error_mb")) * 1e6),
-                    disk_stop_bytes=int(self._p("min_free_error_mb") * 1e6),
                     disk_usage=shutil.disk_usage,
+                    **bag_writer_options(self._p),
                 )
             except (OSError, ValueError) as exc:
                 self._bag = None
@@ -302,18 +298,16 @@ class RecorderNode(Node):
             return
         wanted = self._wanted()
         with self._lock:
-            for topic in list(self._subs):
-                if topic not in wanted or self._subs[topic][1] != wanted[topic]:
-                    self._unsubscribe(topic)
+            qos = {topic: self._qos_for(topic) for topic in wanted}  # topic -> (profile, key)
+            have = {topic: (msgtype, key) for topic, (_sub, msgtype, key) in self._subs.items()}
+            drop, make = subscription_changes(have, {t: (msgtype, qos[t][1]) for t, msgtype in wanted.items()})
+            for topic in drop:
+                self._unsubscribe(topic)
             for topic, msgtype in wanted.items():
-                qos, key = self._qos_for(topic)
-                if topic in self._subs and self._subs[topic][2] == key:
-                    if self._bag is not None and topic in self._bag.topics:
-                        self._register(topic, msgtype)  # fills in offered QoS found late
-                    continue
-                if topic in self._subs:
-                    self._unsubscribe(topic)
-                self._subscribe(topic, msgtype, qos, key)
+                if topic in make:
+                    self._subscribe(topic, msgtype, *qos[topic])
+                elif self._bag is not None and topic in self._bag.topics:
+                    self._register(topic, msgtype)  # fills in offered QoS found late
         self._update_diagnostics()
 
     def _subscribe(self, topic: str, msgtype: str, qos, key) -> None:
@@ -447,14 +441,13 @@ class RecorderNode(Node):
     def _check_disk(self, bag: BagWriter) -> None:
         """Set the ``disk`` diagnostic from the writer's free-space status (logged when it worsens)."""
         st = bag.check_space()
-        level = (OK, WARN, ERROR)[min(max(int(st.level), 0), 2)]
+        level, message, values = disk_diagnostic(st.level, st.message, st.free_bytes, st.seconds_left)
         if level != self._disk_level and level == ERROR:  # rclpy: one severity per call site
-            self.get_logger().error(f"{st.message} ({bag.path})")
+            self.get_logger().error(f"{message} ({bag.path})")
         elif level != self._disk_level and level == WARN:
-            self.get_logger().warning(f"{st.message} ({bag.path})")
+            self.get_logger().warning(f"{message} ({bag.path})")
         self._disk_level = level
-        left = "" if st.seconds_left is None else f"{st.seconds_left:.0f}"
-        self.diagnostics.set("disk", level, st.message, free_mb=f"{st.free_bytes / 1e6:.1f}", seconds_left=left)
+        self.diagnostics.set("disk", level, message, **values)
 
     @property
     def received(self) -> int:

@@ -15,12 +15,16 @@ from lambda_experiments.recorder_core import (
     RecorderCounts,
     StepLabels,
     TopicTally,
+    bag_writer_options,
     completeness_gaps,
+    disk_diagnostic,
+    first_problem,
     fresh_bag_path,
     parameter_problem,
     parameter_problems,
     recorder_diagnostics,
     status_line,
+    subscription_changes,
     subscription_depth,
     wanted_topics,
 )
@@ -319,3 +323,42 @@ def test_a_new_bag_takes_output_dir_if_free_else_a_stamped_sibling(tmp_path):
 def test_a_new_bag_under_home_is_expanded(monkeypatch, tmp_path):
     monkeypatch.setenv("HOME", str(tmp_path))
     assert fresh_bag_path("~/bags/run", "20260101-120000") == tmp_path / "bags" / "run"
+
+
+def test_a_parameter_change_is_refused_with_its_first_problem():
+    change = [("queue_s", 1.0), ("compression", "lz4"), ("queue_depth", 0)]
+    assert first_problem(change) == "compression must be 'zstd' or 'none'"
+    assert first_problem([("queue_s", 1.0), ("output_dir", "/tmp/x")]) == ""
+
+
+def test_the_bag_writer_gets_bytes_and_a_warn_threshold_never_below_the_reserve():
+    values = dict(PARAMETER_DEFAULTS, compression="none", max_duration_s=60.0, max_bytes=10**9)
+    values.update(min_free_warn_mb=500.0, min_free_error_mb=50.0)
+    expected = dict(compression="none", max_duration_s=60.0, max_bytes=10**9)
+    expected.update(disk_warn_bytes=500_000_000, disk_stop_bytes=50_000_000)
+    assert bag_writer_options(values.__getitem__) == expected
+    values.update(min_free_warn_mb=10.0)  # a WARN below the reserve would come after the writer stopped
+    options = bag_writer_options(values.__getitem__)
+    assert options["disk_warn_bytes"] == options["disk_stop_bytes"] == 50_000_000
+
+
+# -- subscriptions to make and drop
+def test_subscriptions_follow_what_is_wanted_by_type_and_qos():
+    have = {"/same": ("a/msg/A", 1), "/gone": ("a/msg/A", 1), "/retyped": ("a/msg/A", 1), "/qos": ("a/msg/A", 1)}
+    want = {"/new": ("b/msg/B", 2), "/qos": ("a/msg/A", 2), "/same": ("a/msg/A", 1), "/retyped": ("b/msg/B", 1)}
+    drop, make = subscription_changes(have, want)
+    assert drop == ["/gone", "/retyped", "/qos"]
+    assert make == ["/new", "/qos", "/retyped"]  # in the order wanted
+    assert subscription_changes(want, want) == ([], [])
+
+
+# -- the disk diagnostic
+def test_the_disk_diagnostic_gives_megabytes_and_whole_seconds_left():
+    level, message, values = disk_diagnostic(1, "low disk space", 191_234_567, 42.6)
+    assert (level, message, values) == (WARN, "low disk space", {"free_mb": "191.2", "seconds_left": "43"})
+    assert disk_diagnostic(0, "ok", 10**10, None)[2]["seconds_left"] == ""  # the write rate not known yet
+
+
+@pytest.mark.parametrize(("given", "level"), [(-1, OK), (0, OK), (1, WARN), (2, ERROR), (7, ERROR)])
+def test_the_disk_level_is_clamped_to_ok_warn_error(given, level):
+    assert disk_diagnostic(given, "", 0, None)[0] == level
