@@ -7,8 +7,9 @@ What :class:`lambda_experiments.recorder_node.RecorderNode` decides without the 
   writer, the directory of a new bag;
 * its subscriptions: the topics to record from the parameters and the graph, the subscriptions to
   make and to drop, the depth of their queues;
-* its counts: per topic received, sequence gaps, receive rate (:class:`TopicTally`); in lock-step,
-  the simulated time each message is logged with (:class:`StepLabels`);
+* its counts since the current bag was opened (:class:`BagCounts`): per topic received, sequence
+  gaps, receive rate (:class:`TopicTally`), DDS losses, write errors; in lock-step, the simulated
+  time each message is logged with (:class:`StepLabels`);
 * what it reports from those counts: the status line, the ``recorder`` diagnostic (level, message,
   key/values), the ``disk`` diagnostic and the losses a bag records as gaps.
 
@@ -43,6 +44,7 @@ from lambda_common.diagnostics import ERROR, OK, WARN
 from lambda_experiments.bag_writer import DISK_STOP_BYTES, DISK_WARN_BYTES
 
 __all__ = [
+    "BagCounts",
     "BARRIER_PREFIX",
     "CHECKED_PARAMETERS",
     "CONTRACT_TYPES",
@@ -186,6 +188,77 @@ class StepLabels:
         """Return every waiting message labelled with ``t_ns`` [ns] (a step announced, or the bag closed)."""
         waiting, self._waiting = self._waiting, []
         return [(topic, t_ns, data) for topic, data in waiting]
+
+
+class BagCounts:
+    """What the recorder counted since its current bag was opened (pure).
+
+    Attributes
+    ----------
+    tallies : dict
+        {topic: :class:`TopicTally`} of every topic subscribed to so far.
+    received : dict
+        {topic: messages received} of the same topics.
+    lost : int
+        DDS message-lost events, all topics.
+    write_errors : int
+        Messages and flushes the bag writer refused.
+    last_error : str
+        The last write or subscription error ('' if none; a new bag keeps it).
+    """
+
+    def __init__(self):
+        self.tallies: dict[str, TopicTally] = {}
+        self.received: dict[str, int] = {}
+        self.lost = 0
+        self.write_errors = 0
+        self.last_error = ""
+
+    @property
+    def total_received(self) -> int:
+        """Messages received, all topics."""
+        return sum(self.received.values())
+
+    def add_topic(self, topic: str) -> None:
+        """Count a topic subscribed to (its counts so far are kept if it was before)."""
+        self.received.setdefault(topic, 0)
+        self.tallies.setdefault(topic, TopicTally())
+
+    def restart(self) -> None:
+        """Start the counts of a new bag: every count zero, the topics kept (in the same dicts)."""
+        for topic in self.received:
+            self.received[topic] = 0
+        for topic in self.tallies:
+            self.tallies[topic] = TopicTally()
+        self.lost = self.write_errors = 0
+
+    def update_rates(self, now: float) -> None:
+        """Update every topic's receive rate (``now``: wall time [s]; :meth:`TopicTally.rate`)."""
+        for tally in list(self.tallies.values()):
+            tally.rate(now)
+
+    def lost_on(self, topic: str, n: int) -> None:
+        """Count ``n`` messages of ``topic`` lost before the recorder (DDS message-lost event)."""
+        self.lost += n
+        tally = self.tallies.get(topic)
+        if tally is not None:
+            tally.lost += n
+
+    def failed(self, error: str) -> None:
+        """Count a message or flush the bag writer refused, and why."""
+        self.write_errors += 1
+        self.last_error = error
+
+    def snapshot(self, **state) -> RecorderCounts:
+        """Return these counts with the rest of the recorder's ``state`` (:class:`RecorderCounts` fields)."""
+        return RecorderCounts(
+            received=self.total_received,
+            lost=self.lost,
+            write_errors=self.write_errors,
+            tallies=self.tallies,
+            last_error=self.last_error,
+            **state,
+        )
 
 
 def parameter_problem(name: str, value) -> str:

@@ -82,6 +82,7 @@ from lambda_experiments.recorder_core import (
     CONTRACT_TYPES,
     DEFAULT_EXCLUDE,
     PARAMETER_DEFAULTS,
+    BagCounts,
     RecorderCounts,
     StepLabels,
     TopicTally,
@@ -119,15 +120,12 @@ class RecorderNode(Node):
         self.finalise_error = ""
         for name, default in PARAMETER_DEFAULTS.items():
             self.declare_parameter(name, default)
-        self._tally: dict[str, TopicTally] = {}
+        self._counts = BagCounts()  # since the current bag was opened
+        self._tally, self._received = self._counts.tallies, self._counts.received  # per topic (the same dicts)
         self._disk_level = OK
         self._lock = threading.RLock()
         self._bag: BagWriter | None = None
         self._subs: dict[str, tuple] = {}  # topic -> (subscription, msgtype, qos key)
-        self._received: dict[str, int] = {}
-        self._lost = 0
-        self._write_errors = 0
-        self._last_error = ""
         self._problem = ""
         self.diagnostics = DiagnosticsPublisher(self)
         self.add_on_set_parameters_callback(self._validate)
@@ -189,11 +187,7 @@ class RecorderNode(Node):
         """
         with self._lock:
             self.close_bag()
-            self._received = {t: 0 for t in self._received}
-            self._lost = 0
-            self._write_errors = 0
-            for topic in self._tally:
-                self._tally[topic] = TopicTally()
+            self._counts.restart()
             if not output_dir:
                 self._problem = "output_dir not set: not recording (set the parameter output_dir)"
                 self._update_diagnostics()
@@ -269,7 +263,7 @@ class RecorderNode(Node):
             offered = [to_rosbags_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
             self._bag.add_topic(topic, msgtype, offered)
         except Exception as exc:  # unknown type definition: say so, keep recording the rest
-            self._last_error = f"{topic}: {exc}"
+            self._counts.last_error = f"{topic}: {exc}"
             self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
 
     # -- subscriptions
@@ -316,7 +310,7 @@ class RecorderNode(Node):
         try:
             cls = contract.msg_class(msgtype)
         except Exception as exc:
-            self._last_error = f"{topic}: cannot import {msgtype}: {exc}"
+            self._counts.last_error = f"{topic}: cannot import {msgtype}: {exc}"
             return
         events = SubscriptionEventCallbacks(
             message_lost=lambda status, topic=topic: self._on_lost(topic, status), use_default_callbacks=False
@@ -334,8 +328,7 @@ class RecorderNode(Node):
         except Exception:  # message-lost events unsupported by the RMW
             sub = self.create_subscription(cls, topic, callback, qos, raw=True)
         self._subs[topic] = (sub, msgtype, key)
-        self._received.setdefault(topic, 0)
-        self._tally.setdefault(topic, TopicTally())
+        self._counts.add_topic(topic)
         self._register(topic, msgtype)
 
     def _unsubscribe(self, topic: str) -> None:
@@ -371,11 +364,7 @@ class RecorderNode(Node):
             return
 
     def _on_lost(self, topic: str, status) -> None:
-        n = int(status.total_count_change)
-        self._lost += n
-        tally = self._tally.get(topic)
-        if tally is not None:
-            tally.lost += n
+        self._counts.lost_on(topic, int(status.total_count_change))
 
     def _on_message(self, topic: str, data: bytes, seq: int | None) -> None:
         with self._lock:
@@ -405,8 +394,7 @@ class RecorderNode(Node):
         try:
             bag.write(topic, stamp, data)
         except Exception as exc:  # never crash on one bad message; count and report
-            self._write_errors += 1
-            self._last_error = f"{topic}: {exc}"
+            self._counts.failed(f"{topic}: {exc}")
 
     def _write_all(self, bag: BagWriter, labelled) -> None:
         """Write ``(topic, stamp [ns], data)`` messages."""
@@ -429,11 +417,8 @@ class RecorderNode(Node):
                 try:
                     bag.flush()
                 except Exception as exc:
-                    self._write_errors += 1
-                    self._last_error = f"flush: {exc}"
-        now = time.monotonic()
-        for tally in list(self._tally.values()):
-            tally.rate(now)
+                    self._counts.failed(f"flush: {exc}")
+        self._counts.update_rates(time.monotonic())
         if bag is not None:
             self._check_disk(bag)
         self._update_diagnostics()
@@ -452,7 +437,7 @@ class RecorderNode(Node):
     @property
     def received(self) -> int:
         """Messages received since the current bag was opened."""
-        return sum(self._received.values())
+        return self._counts.total_received
 
     @property
     def written(self) -> int:
@@ -465,27 +450,22 @@ class RecorderNode(Node):
         bag = self._bag
         return status_line(str(bag.path) if bag is not None else "", len(self._subs), self.received, self.written)
 
-    def _counts(self) -> RecorderCounts:
+    def _snapshot(self) -> RecorderCounts:
         """Return the state the ``recorder`` diagnostic is made of."""
         bag = self._bag
-        return RecorderCounts(
-            received=self.received,
+        return self._counts.snapshot(
             written=self.written,
-            lost=self._lost,
-            write_errors=self._write_errors,
             topics=len(self._subs),
             bag=str(bag.path) if bag is not None else "",
             files=len(bag.files) if bag is not None else 0,
-            tallies=self._tally,
             depth=self._depth_for(),
             queue_s=float(self._p("queue_s")),
-            last_error=self._last_error,
             finalise_error=self.finalise_error,
             problem=self._problem,
         )
 
     def _update_diagnostics(self) -> None:
-        level, message, values = recorder_diagnostics(self._counts())
+        level, message, values = recorder_diagnostics(self._snapshot())
         self.diagnostics.set("recorder", level, message, **values)
 
     def destroy_node(self):

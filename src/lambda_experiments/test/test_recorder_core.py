@@ -12,6 +12,7 @@ from lambda_experiments import recorder_core
 from lambda_experiments.recorder_core import (
     CONTRACT_TYPES,
     PARAMETER_DEFAULTS,
+    BagCounts,
     RecorderCounts,
     StepLabels,
     TopicTally,
@@ -362,3 +363,58 @@ def test_the_disk_diagnostic_gives_megabytes_and_whole_seconds_left():
 @pytest.mark.parametrize(("given", "level"), [(-1, OK), (0, OK), (1, WARN), (2, ERROR), (7, ERROR)])
 def test_the_disk_level_is_clamped_to_ok_warn_error(given, level):
     assert disk_diagnostic(given, "", 0, None)[0] == level
+
+
+# -- counts since the current bag was opened
+def test_losses_count_in_all_and_on_their_topic():
+    counts = BagCounts()
+    counts.add_topic("/a")
+    counts.lost_on("/a", 3)
+    counts.lost_on("/unknown", 2)  # no tally of its own, still a loss
+    assert (counts.lost, counts.tallies["/a"].lost) == (5, 3) and "/unknown" not in counts.tallies
+
+
+def test_a_new_bag_zeroes_every_count_but_keeps_the_topics_and_the_last_error():
+    counts = BagCounts()
+    tallies, received = counts.tallies, counts.received
+    counts.add_topic("/a")
+    counts.tallies["/a"].seen(1, single_publisher=True)
+    counts.tallies["/a"].seen(4, single_publisher=True)
+    counts.received["/a"] = 2
+    counts.lost_on("/a", 1)
+    counts.failed("/a: disk full")
+    assert (counts.total_received, counts.write_errors, counts.tallies["/a"].gaps) == (2, 1, 2)
+    counts.restart()
+    assert (counts.total_received, counts.lost, counts.write_errors) == (0, 0, 0)
+    assert counts.received == {"/a": 0} and counts.tallies["/a"].gaps == 0 and counts.tallies["/a"].last_seq is None
+    assert counts.last_error == "/a: disk full"
+    assert counts.tallies is tallies and counts.received is received  # the node's views stay valid
+
+
+def test_a_topic_subscribed_again_keeps_its_counts():
+    counts = BagCounts()
+    counts.add_topic("/a")
+    counts.received["/a"] = 7
+    counts.add_topic("/a")
+    assert counts.received == {"/a": 7}
+
+
+def test_the_snapshot_carries_the_counts_into_the_diagnostic():
+    counts = BagCounts()
+    counts.add_topic("/a")
+    counts.received["/a"] = 4
+    counts.failed("/a: bad message")
+    snap = counts.snapshot(written=3, topics=1, bag="/bags/run", files=1)
+    assert (snap.received, snap.written, snap.write_errors, snap.last_error) == (4, 3, 1, "/a: bad message")
+    assert recorder_diagnostics(snap)[:2] == (ERROR, "1 write errors; last: /a: bad message")
+
+
+def test_rates_are_updated_for_every_topic():
+    counts = BagCounts()
+    for topic in ("/a", "/b"):
+        counts.add_topic(topic)
+    counts.update_rates(10.0)
+    for _ in range(30):
+        counts.tallies["/a"].seen(None, single_publisher=False)
+    counts.update_rates(13.0)
+    assert (counts.tallies["/a"].rate_hz, counts.tallies["/b"].rate_hz) == (10.0, 0.0)
