@@ -62,7 +62,6 @@ one time base per bag.  WARN in the ``time`` diagnostic naming both bags.
 
 from __future__ import annotations
 
-import math
 import shutil
 import sys
 import threading
@@ -77,56 +76,30 @@ from lambda_common import contract, intra, lockstep
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.runtime import run_node
 from lambda_common.time_jump import watch_backward_jumps
-from lambda_experiments.bag_writer import DISK_STOP_BYTES, DISK_WARN_BYTES, BagWriter
+from lambda_experiments.bag_writer import BagWriter
 from lambda_experiments.qos_convert import recording_qos, to_rosbags_qos
+from lambda_experiments.recorder_core import (
+    CONTRACT_TYPES,
+    DEFAULT_EXCLUDE,
+    PARAMETER_DEFAULTS,
+    BagCounts,
+    RecorderCounts,
+    StepLabels,
+    TopicTally,
+    bag_writer_options,
+    completeness_gaps,
+    disk_diagnostic,
+    first_problem,
+    fresh_bag_path,
+    parameter_problems,
+    recorder_diagnostics,
+    status_line,
+    subscription_changes,
+    subscription_depth,
+    wanted_topics,
+)
 
 __all__ = ["RecorderNode", "main", "DEFAULT_EXCLUDE", "TopicTally"]
-
-#: Graph infrastructure topics not recorded unless listed explicitly (the lock-step barrier's
-#: acknowledgements are infrastructure too, ``/lockstep/ack`` and ``/lockstep/ack/<node>``).
-DEFAULT_EXCLUDE = ["/rosout", "/parameter_events", contract.LOCKSTEP.name]
-_RATE_WINDOW_S = 2.0
-
-
-class TopicTally:
-    """Per-topic counts of one subscription: received, rate, DDS losses, sequence gaps (pure).
-
-    Gaps come from the publication sequence numbers of the messages the recorder took itself
-    (rclpy's message info); they are exact for a topic with one publisher and not counted with
-    several (their numbers interleave).  A message the executor took (no number) is taken as the
-    next one in the sequence.
-    """
-
-    def __init__(self):
-        self.received = 0
-        self.lost = 0
-        self.gaps = 0
-        self.last_seq: int | None = None
-        self._rate_t0: float | None = None
-        self._rate_n = 0
-        self.rate_hz = 0.0
-
-    def seen(self, seq: int | None, single_publisher: bool) -> bool:
-        """Account one message (``seq`` None: unknown); return False for a repeated number."""
-        if seq is not None and single_publisher:
-            if self.last_seq is not None:
-                if seq <= self.last_seq:
-                    return False
-                self.gaps += seq - self.last_seq - 1
-            self.last_seq = seq
-        elif seq is None and self.last_seq is not None:
-            self.last_seq += 1  # taken by the executor: the next one in the sequence
-        self.received += 1
-        return True
-
-    def rate(self, now: float) -> float:
-        """Update and return the receive rate [Hz] over windows of 2 s (wall time)."""
-        if self._rate_t0 is None:
-            self._rate_t0, self._rate_n = now, self.received
-        elif now - self._rate_t0 >= _RATE_WINDOW_S:
-            self.rate_hz = (self.received - self._rate_n) / (now - self._rate_t0)
-            self._rate_t0, self._rate_n = now, self.received
-        return self.rate_hz
 
 
 class RecorderNode(Node):
@@ -142,38 +115,22 @@ class RecorderNode(Node):
         super().__init__("recorder", **kwargs)
         # lock-step: the last stage; it takes its messages itself and counts them in _on_message
         self._lockstep = lockstep.Participant(self, stage=lockstep.LAST, track_subscriptions=False)
-        self._pending: list[tuple[str, bytes]] = []  # lock-step: taken before their step was announced
+        self._labels = StepLabels()  # lock-step: the step each message is logged with
         self._lockstep.on_step(self._on_step)
         self.finalise_error = ""
-        self.declare_parameter("output_dir", "")
-        self.declare_parameter("topics", [""])
-        self.declare_parameter("exclude", DEFAULT_EXCLUDE)
-        self.declare_parameter("discovery_period_s", 1.0)
-        self.declare_parameter("compression", "zstd")
-        self.declare_parameter("max_duration_s", 0.0)
-        self.declare_parameter("max_bytes", 0)
-        self.declare_parameter("flush_period_s", 0.5)
-        self.declare_parameter("queue_depth", 1000)
-        self.declare_parameter("queue_s", 2.0)
-        self.declare_parameter("max_rate_hz", 1000.0)
-        self.declare_parameter("min_free_warn_mb", DISK_WARN_BYTES / 1e6)
-        self.declare_parameter("min_free_error_mb", DISK_STOP_BYTES / 1e6)
-        self._tally: dict[str, TopicTally] = {}
+        for name, default in PARAMETER_DEFAULTS.items():
+            self.declare_parameter(name, default)
+        self._counts = BagCounts()  # since the current bag was opened
+        self._tally, self._received = self._counts.tallies, self._counts.received  # per topic (the same dicts)
         self._disk_level = OK
         self._lock = threading.RLock()
         self._bag: BagWriter | None = None
         self._subs: dict[str, tuple] = {}  # topic -> (subscription, msgtype, qos key)
-        self._received: dict[str, int] = {}
-        self._lost = 0
-        self._write_errors = 0
-        self._last_error = ""
         self._problem = ""
         self.diagnostics = DiagnosticsPublisher(self)
         self.add_on_set_parameters_callback(self._validate)
         self._closed_summary: tuple[str, int] | None = None
-        names = ("topics", "exclude", "discovery_period_s", "compression", "max_duration_s", "max_bytes")
-        more = ("flush_period_s", "queue_depth", "queue_s", "max_rate_hz", "min_free_warn_mb", "min_free_error_mb")
-        reasons = [r for n in (*names, *more) if (r := self._check(n, self._p(n)))]
+        reasons = parameter_problems(self._p)
         ok = not reasons
         # wall-clock timers: discovery and flushing are no step work (they run before simulated time)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -197,37 +154,9 @@ class RecorderNode(Node):
     def _p(self, name):
         return self.get_parameter(name).value
 
-    @staticmethod
-    def _check(name, value) -> str:
-        """Return why a parameter value is invalid, or ''."""
-        if name == "discovery_period_s" and not (0.05 <= value <= 60.0):
-            return "discovery_period_s must be in [0.05, 60] s"
-        if name == "flush_period_s" and not (0.0 < value <= 1.0):
-            return "flush_period_s must be in (0, 1] s (a SIGKILL loses at most about that much)"
-        if name == "compression" and value not in ("zstd", "none"):
-            return "compression must be 'zstd' or 'none'"
-        if name in ("max_duration_s", "max_bytes") and value < 0:
-            return f"{name} must be >= 0"
-        if name == "queue_depth" and not (1 <= value <= 100000):
-            return "queue_depth must be in [1, 100000]"
-        if name == "queue_s" and not (0.0 <= value <= 60.0):
-            return "queue_s must be in [0, 60] s (0: queue_depth only)"
-        if name == "max_rate_hz" and not (0.0 <= value <= 100000.0):
-            return "max_rate_hz must be in [0, 100000] Hz"
-        if name in ("min_free_warn_mb", "min_free_error_mb") and not (0.0 <= value <= 1.0e7):
-            return f"{name} must be in [0, 1e7] MB"
-        if name in ("topics", "exclude"):
-            bad = [t for t in value if t not in ("", "*") and not t.startswith("/")]
-            if bad:
-                return f"{name}: topic names must be absolute ('/...'), got {bad}"
-        return ""
-
     def _validate(self, params) -> SetParametersResult:
-        for p in params:
-            reason = self._check(p.name, p.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
+        reason = first_problem((p.name, p.value) for p in params)
+        return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_parameters_set(self, params) -> None:
         names = {p.name for p in params}
@@ -258,32 +187,19 @@ class RecorderNode(Node):
         """
         with self._lock:
             self.close_bag()
-            self._received = {t: 0 for t in self._received}
-            self._lost = 0
-            self._write_errors = 0
-            for topic in self._tally:
-                self._tally[topic] = TopicTally()
+            self._counts.restart()
             if not output_dir:
                 self._problem = "output_dir not set: not recording (set the parameter output_dir)"
                 self._update_diagnostics()
                 return None
-            path = Path(output_dir).expanduser()
-            if path.exists():
-                stem = f"{path.name}_{time.strftime('%Y%m%d-%H%M%S')}"
-                path, k = path.with_name(stem), 2
-                while path.exists():  # several bags in one second (time jumps)
-                    path, k = path.with_name(f"{stem}_{k}"), k + 1
+            path = fresh_bag_path(output_dir, time.strftime("%Y%m%d-%H%M%S"))
             try:
                 path.parent.mkdir(parents=True, exist_ok=True)
                 self._bag = BagWriter(
                     path,
-                    compression=self._p("compression"),
-                    max_duration_s=self._p("max_duration_s"),
-                    max_bytes=self._p("max_bytes"),
                     custom_data={"recorder": self.get_fully_qualified_name()},
-                    disk_warn_bytes=int(max(self._p("min_free_warn_mb"), self._p("min_free_error_mb")) * 1e6),
-                    disk_stop_bytes=int(self._p("min_free_error_mb") * 1e6),
                     disk_usage=shutil.disk_usage,
+                    **bag_writer_options(self._p),
                 )
             except (OSError, ValueError) as exc:
                 self._bag = None
@@ -310,9 +226,8 @@ class RecorderNode(Node):
             bag, self._bag = self._bag, None
             if bag is None:
                 return None
-            for topic, data in self._pending:  # lock-step: a step that was never announced
-                self._write(bag, topic, self.get_clock().now().nanoseconds, data)
-            self._pending = []
+            if self._labels.waiting:  # lock-step: a step that was never announced
+                self._write_all(bag, self._labels.release(self.get_clock().now().nanoseconds))
             self._record_gaps(bag)
             try:
                 info = bag.close()
@@ -327,11 +242,8 @@ class RecorderNode(Node):
 
     def _record_gaps(self, bag: BagWriter) -> None:
         """Hand the per-topic losses to the writer: they go into the bag's completeness record."""
-        for topic, tally in sorted(self._tally.items()):
-            if tally.gaps:
-                bag.record_gap(topic, tally.gaps, "missing in the publisher's sequence numbers (not received)")
-            if tally.lost > tally.gaps:  # a DDS loss is also a sequence gap where those are counted
-                bag.record_gap(topic, tally.lost - tally.gaps, "lost before the recorder (QoS message-lost event)")
+        for topic, count, reason in completeness_gaps(self._tally):
+            bag.record_gap(topic, count, reason)
 
     def _on_time_jump(self, _before, _now, text: str) -> None:
         """Clock jump (lambda_common.time_jump): continue in a new bag so that each bag has one time base."""
@@ -351,36 +263,18 @@ class RecorderNode(Node):
             offered = [to_rosbags_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
             self._bag.add_topic(topic, msgtype, offered)
         except Exception as exc:  # unknown type definition: say so, keep recording the rest
-            self._last_error = f"{topic}: {exc}"
+            self._counts.last_error = f"{topic}: {exc}"
             self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
 
     # -- subscriptions
     def _wanted(self) -> dict[str, str]:
         """Return {topic: msgtype} of what should be recorded now."""
-        topics = [t for t in self._p("topics") if t]
-        exclude = set(t for t in self._p("exclude") if t)
-        graph = {name: types for name, types in self.get_topic_names_and_types()}
-        wanted: dict[str, str] = {}
-        if not topics:
-            for name, entry in contract.TOPICS.items():
-                wanted[name] = entry.msg_type
-        elif "*" in topics:
-            for name, types in graph.items():
-                if types:
-                    wanted[name] = types[0]
-        else:
-            for name in topics:
-                if name in contract.TOPICS:
-                    wanted[name] = contract.TOPICS[name].msg_type
-                elif graph.get(name):
-                    wanted[name] = graph[name][0]
-        barrier = contract.LOCKSTEP.name + "/"
-        return {k: v for k, v in wanted.items() if k not in exclude and not k.startswith(barrier)}
+        graph = dict(self.get_topic_names_and_types())
+        return wanted_topics(self._p("topics"), self._p("exclude"), graph, CONTRACT_TYPES)
 
     def _depth_for(self) -> int:
         """Queue depth: ``queue_depth``, or ``queue_s`` at ``max_rate_hz`` if that is more."""
-        want = int(math.ceil(float(self._p("queue_s")) * float(self._p("max_rate_hz"))))
-        return min(max(int(self._p("queue_depth")), want), 100000)
+        return subscription_depth(self._p("queue_depth"), self._p("queue_s"), self._p("max_rate_hz"))
 
     def _qos_for(self, topic: str):
         offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
@@ -398,18 +292,16 @@ class RecorderNode(Node):
             return
         wanted = self._wanted()
         with self._lock:
-            for topic in list(self._subs):
-                if topic not in wanted or self._subs[topic][1] != wanted[topic]:
-                    self._unsubscribe(topic)
+            qos = {topic: self._qos_for(topic) for topic in wanted}  # topic -> (profile, key)
+            have = {topic: (msgtype, key) for topic, (_sub, msgtype, key) in self._subs.items()}
+            drop, make = subscription_changes(have, {t: (msgtype, qos[t][1]) for t, msgtype in wanted.items()})
+            for topic in drop:
+                self._unsubscribe(topic)
             for topic, msgtype in wanted.items():
-                qos, key = self._qos_for(topic)
-                if topic in self._subs and self._subs[topic][2] == key:
-                    if self._bag is not None and topic in self._bag.topics:
-                        self._register(topic, msgtype)  # fills in offered QoS found late
-                    continue
-                if topic in self._subs:
-                    self._unsubscribe(topic)
-                self._subscribe(topic, msgtype, qos, key)
+                if topic in make:
+                    self._subscribe(topic, msgtype, *qos[topic])
+                elif self._bag is not None and topic in self._bag.topics:
+                    self._register(topic, msgtype)  # fills in offered QoS found late
         self._update_diagnostics()
 
     def _subscribe(self, topic: str, msgtype: str, qos, key) -> None:
@@ -418,7 +310,7 @@ class RecorderNode(Node):
         try:
             cls = contract.msg_class(msgtype)
         except Exception as exc:
-            self._last_error = f"{topic}: cannot import {msgtype}: {exc}"
+            self._counts.last_error = f"{topic}: cannot import {msgtype}: {exc}"
             return
         events = SubscriptionEventCallbacks(
             message_lost=lambda status, topic=topic: self._on_lost(topic, status), use_default_callbacks=False
@@ -436,8 +328,7 @@ class RecorderNode(Node):
         except Exception:  # message-lost events unsupported by the RMW
             sub = self.create_subscription(cls, topic, callback, qos, raw=True)
         self._subs[topic] = (sub, msgtype, key)
-        self._received.setdefault(topic, 0)
-        self._tally.setdefault(topic, TopicTally())
+        self._counts.add_topic(topic)
         self._register(topic, msgtype)
 
     def _unsubscribe(self, topic: str) -> None:
@@ -473,11 +364,7 @@ class RecorderNode(Node):
             return
 
     def _on_lost(self, topic: str, status) -> None:
-        n = int(status.total_count_change)
-        self._lost += n
-        tally = self._tally.get(topic)
-        if tally is not None:
-            tally.lost += n
+        self._counts.lost_on(topic, int(status.total_count_change))
 
     def _on_message(self, topic: str, data: bytes, seq: int | None) -> None:
         with self._lock:
@@ -489,15 +376,10 @@ class RecorderNode(Node):
                     return  # a number seen before: not a new message
             self._received[topic] = self._received.get(topic, 0) + 1
             bag = self._bag
-            if bag is not None:
-                if self._lockstep.enabled:
-                    step = self._lockstep.step_ns
-                    if step is None:  # the step's announcement is still on its way: it comes first
-                        self._pending.append((topic, bytes(data)))
-                    else:
-                        self._write(bag, topic, step, data)
-                else:
-                    self._write(bag, topic, self.get_clock().now().nanoseconds, data)
+            if bag is not None and self._lockstep.enabled:  # logged with its step's time (which may be on its way)
+                self._write_all(bag, self._labels.label(topic, data, self._lockstep.step_ns))
+            elif bag is not None:
+                self._write(bag, topic, self.get_clock().now().nanoseconds, data)
         if self._lockstep.enabled:
             self._lockstep.taken(topic)
 
@@ -512,17 +394,20 @@ class RecorderNode(Node):
         try:
             bag.write(topic, stamp, data)
         except Exception as exc:  # never crash on one bad message; count and report
-            self._write_errors += 1
-            self._last_error = f"{topic}: {exc}"
+            self._counts.failed(f"{topic}: {exc}")
+
+    def _write_all(self, bag: BagWriter, labelled) -> None:
+        """Write ``(topic, stamp [ns], data)`` messages."""
+        for topic, stamp, data in labelled:
+            self._write(bag, topic, stamp, data)
 
     def _on_step(self, t_ns: int) -> None:
         """Lock-step: a step was announced; what arrived before its announcement belongs to it."""
         with self._lock:
-            pending, self._pending = self._pending, []
+            labelled = self._labels.release(t_ns)
             bag = self._bag
             if bag is not None:
-                for topic, data in pending:
-                    self._write(bag, topic, t_ns, data)
+                self._write_all(bag, labelled)
 
     # -- periodic work
     def _on_flush_timer(self) -> None:
@@ -532,11 +417,8 @@ class RecorderNode(Node):
                 try:
                     bag.flush()
                 except Exception as exc:
-                    self._write_errors += 1
-                    self._last_error = f"flush: {exc}"
-        now = time.monotonic()
-        for tally in list(self._tally.values()):
-            tally.rate(now)
+                    self._counts.failed(f"flush: {exc}")
+        self._counts.update_rates(time.monotonic())
         if bag is not None:
             self._check_disk(bag)
         self._update_diagnostics()
@@ -544,19 +426,18 @@ class RecorderNode(Node):
     def _check_disk(self, bag: BagWriter) -> None:
         """Set the ``disk`` diagnostic from the writer's free-space status (logged when it worsens)."""
         st = bag.check_space()
-        level = (OK, WARN, ERROR)[min(max(int(st.level), 0), 2)]
+        level, message, values = disk_diagnostic(st.level, st.message, st.free_bytes, st.seconds_left)
         if level != self._disk_level and level == ERROR:  # rclpy: one severity per call site
-            self.get_logger().error(f"{st.message} ({bag.path})")
+            self.get_logger().error(f"{message} ({bag.path})")
         elif level != self._disk_level and level == WARN:
-            self.get_logger().warning(f"{st.message} ({bag.path})")
+            self.get_logger().warning(f"{message} ({bag.path})")
         self._disk_level = level
-        left = "" if st.seconds_left is None else f"{st.seconds_left:.0f}"
-        self.diagnostics.set("disk", level, st.message, free_mb=f"{st.free_bytes / 1e6:.1f}", seconds_left=left)
+        self.diagnostics.set("disk", level, message, **values)
 
     @property
     def received(self) -> int:
         """Messages received since the current bag was opened."""
-        return sum(self._received.values())
+        return self._counts.total_received
 
     @property
     def written(self) -> int:
@@ -567,45 +448,24 @@ class RecorderNode(Node):
     def status_line(self) -> str:
         """One-line summary of the recording state."""
         bag = self._bag
-        where = str(bag.path) if bag is not None else "not recording"
-        return f"{where}; topics {len(self._subs)}; received {self.received}; written {self.written}"
+        return status_line(str(bag.path) if bag is not None else "", len(self._subs), self.received, self.written)
 
-    def _update_diagnostics(self) -> None:
+    def _snapshot(self) -> RecorderCounts:
+        """Return the state the ``recorder`` diagnostic is made of."""
         bag = self._bag
-        values = dict(
-            received=self.received,
+        return self._counts.snapshot(
             written=self.written,
-            not_written=self.received - self.written if bag is not None else 0,
-            lost=self._lost,
-            write_errors=self._write_errors,
             topics=len(self._subs),
             bag=str(bag.path) if bag is not None else "",
             files=len(bag.files) if bag is not None else 0,
+            depth=self._depth_for(),
+            queue_s=float(self._p("queue_s")),
+            finalise_error=self.finalise_error,
+            problem=self._problem,
         )
-        gaps = sum(t.gaps for t in self._tally.values())
-        values["gaps"] = gaps
-        depth, queue_s = self._depth_for(), float(self._p("queue_s"))
-        fast = [f"{t} ({n.rate_hz:.0f} Hz)" for t, n in sorted(self._tally.items()) if n.rate_hz * queue_s > depth]
-        for topic, tally in sorted(self._tally.items()):
-            if tally.lost:
-                values[f"lost.{topic}"] = tally.lost
-            if tally.gaps:
-                values[f"gaps.{topic}"] = tally.gaps
-        if self._last_error:
-            values["last_error"] = self._last_error
-        if self.finalise_error:
-            level, message = ERROR, self.finalise_error
-        elif self._problem:
-            level, message = (ERROR if self._problem.startswith("cannot") else WARN), self._problem
-        elif self._write_errors:
-            level, message = ERROR, f"{self._write_errors} write errors; last: {self._last_error}"
-        elif self._lost or gaps:
-            level, message = WARN, f"messages missing: {self._lost} lost, {gaps} gaps (the bag is not complete)"
-        elif fast:
-            level = WARN
-            message = f"queue of {depth} holds less than {queue_s:g} s of {', '.join(fast)}: raise max_rate_hz"
-        else:
-            level, message = OK, f"recording into {values['bag']}"
+
+    def _update_diagnostics(self) -> None:
+        level, message, values = recorder_diagnostics(self._snapshot())
         self.diagnostics.set("recorder", level, message, **values)
 
     def destroy_node(self):
