@@ -21,6 +21,7 @@ average is printed with the figures.
 import argparse
 import json
 import os
+import sys
 import tempfile
 import threading
 import time
@@ -123,8 +124,9 @@ def main_job(graph: str, quick: bool) -> tuple[float, float, float]:
 
     for b in ("bag", "baseline_bag"):
         sim += bag_reader.bag_info(out / b).duration_ns * 1e-9
-    # the two runs overlap (lock-step: the baseline beside the experiment): their wall time is the longer one
-    runs_wall = max(walls)  # the baseline runs beside the experiment (a child process when composed)
+    # lock-step: the baseline runs beside the experiment (a child process when composed), so the
+    # runs' wall time is the longer one
+    runs_wall = max(walls)
     assert summary["steps"], "no load step in the report"
     return sim, runs_wall, whole
 
@@ -160,8 +162,6 @@ def main() -> None:
             )
     synth = []
     if not args.skip_synth:
-        import sys
-
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from bench_synth import synth_family
 

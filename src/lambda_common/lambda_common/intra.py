@@ -16,8 +16,8 @@ rclcpp behaviour:
   included), so nothing arrives twice.  A remote reader (the runner's monitor, a live view, a
   ``ros2 topic echo``), a bare rcl subscription the executor does not know (e.g.
   :class:`lambda_common.latest.LatestInput`'s polled reader), a transient-local topic (a late
-  joiner must get the last sample from DDS) or a publication from another thread therefore
-  change nothing for anyone.
+  joiner must get the last sample from DDS), ``/clock`` (:data:`DDS_ONLY`) or a publication from
+  another thread therefore change nothing for anyone.
 
 The spinning thread calls :meth:`Bus.drain` after every ``spin_once`` (:func:`spin`): the queue is
 empty whenever the executor waits, so nothing is held back, and the callbacks run in the order the
@@ -26,8 +26,11 @@ is drained before the executor's next event).  The graph's entities stay what th
 publisher and subscription exists in DDS, counts and graph queries are unchanged), so lock-step
 readiness and ``ros2 node info`` see the same graph whichever way a message travels.
 
-The bookkeeping has no ROS in it (duck-typed publishers and subscriptions); rclpy's serialisation
-is imported only for raw subscriptions and serialised publications.
+While the graph stops (:attr:`Bus.stopping`) a publication goes both ways, so what a node sends
+on its way out (the controller's safe 0 V) reaches the recorder and any reader outside.
+
+The bookkeeping has no ROS in it (duck-typed publishers and subscriptions); rclpy's and rosbags'
+serialisation are imported only for raw subscriptions and serialised publications.
 """
 
 from __future__ import annotations
@@ -72,9 +75,9 @@ def bus_for(context) -> Bus | None:
 def attach(node) -> Bus | None:
     """Join ``node`` to its context's bus, if one is enabled (:func:`lambda_common.lockstep.quiet_qos_events` calls it).
 
-    The node's existing subscriptions (e.g. the ``/clock`` subscription of its time source) and
-    every publisher and subscription it creates afterwards use the bus; its existing publishers
-    (``/rosout``, ``/parameter_events``) keep DDS.
+    The node's existing subscriptions and every publisher and subscription it creates afterwards
+    use the bus (but not on :data:`DDS_ONLY` topics: its time source's ``/clock``); its existing
+    publishers (``/rosout``, ``/parameter_events``) keep DDS.
     """
     bus = bus_for(getattr(node, "context", None))
     if bus is None or getattr(node, "_lambda_intra", None) is bus:
