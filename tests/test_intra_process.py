@@ -268,3 +268,22 @@ def test_a_message_the_bus_cannot_serialise_goes_through_dds(graph, monkeypatch)
     assert _wait(lambda: len(raw) == 1)
     time.sleep(0.1)
     assert len(raw) == 1 and graph.bus.delivered == delivered and graph.bus.via_dds == via + 1
+
+
+def test_a_publication_flood_between_nodes_does_not_starve_their_timers(graph):
+    """Two subscriptions that answer each other without end: the executor still runs a timer (e.g.
+    a node's input watchdog) between bounded drains."""
+    from std_msgs.msg import Float64
+
+    ping = graph.a.create_publisher(Float64, "/intra/ping", 10)
+    pong = graph.b.create_publisher(Float64, "/intra/pong", 10)
+    graph.b.create_subscription(Float64, "/intra/ping", lambda m: pong.publish(m), 10)
+    graph.a.create_subscription(Float64, "/intra/pong", lambda m: ping.publish(m), 10)
+    ticks = []
+    from rclpy.clock import Clock, ClockType
+
+    graph.b.create_timer(0.01, lambda: ticks.append(1), clock=Clock(clock_type=ClockType.STEADY_TIME))
+    before = graph.bus.delivered
+    graph.call(lambda: ping.publish(Float64(data=1.0)))
+    assert _wait(lambda: len(ticks) >= 10)  # the watchdog kept its period while the flood ran
+    assert graph.bus.delivered - before > 2 * intra.Bus.DRAIN_LIMIT  # the flood did run, in-process

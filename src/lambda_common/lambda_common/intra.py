@@ -131,7 +131,8 @@ def spin(executor, bus: Bus | None, stop: threading.Event, period_s: float = 0.1
     try:
         while not stop.is_set() and context.ok():
             try:
-                executor.spin_once(timeout_sec=period_s)
+                # what a drain left (a flood: see Bus.DRAIN_LIMIT) waits for no event
+                executor.spin_once(timeout_sec=0.0 if bus is not None and bus.pending() else period_s)
                 if bus is not None:
                     bus.drain()
             except (ExternalShutdownException, KeyboardInterrupt):
@@ -163,6 +164,9 @@ class Bus:
 
     #: Wall time between two reads of a publisher's matched-reader count [s].
     GRAPH_REFRESH_S = 0.25
+    #: Deliveries of one :meth:`drain` at most: callbacks that publish to each other without end (a
+    #: flood) still let the executor run the nodes' timers (watchdogs) and services in between.
+    DRAIN_LIMIT = 2000
 
     def __init__(self):
         self.opened = False
@@ -265,15 +269,17 @@ class Bus:
     def drain(self) -> None:
         """Run the queued subscription callbacks in publication order, including what they publish.
 
-        An exception from a callback propagates (as from ``spin_once``); what is still queued is
-        delivered by the next call.
+        At most :attr:`DRAIN_LIMIT` deliveries; an exception from a callback propagates (as from
+        ``spin_once``).  What is still queued is delivered by the next call.
         """
         if self._draining:
             return  # a callback of this drain published: the loop below takes it
         self._draining = True
         queue = self._queue
+        budget = self.DRAIN_LIMIT
         try:
-            while queue:
+            while queue and budget > 0:
+                budget -= 1
                 (sub, _raw, with_info), msg = queue.popleft()
                 if with_info:
                     sub.callback(msg, {"source_timestamp": 0, "received_timestamp": 0})
