@@ -64,18 +64,16 @@ def _sim(name):
     return [Parameter("use_sim_time", value=True), Parameter("lockstep", value=True)]
 
 
+def _lockstep_plant(ros, participants, *extra):
+    """A noise-free plant simulator coordinating ``participants`` in lock-step."""
+    over = [Parameter("lockstep", value=True), Parameter("noise", value=False)]
+    over += [Parameter("lockstep_participants", value=list(participants)), *extra]
+    return ros.add(PlantSimNode(context=ros.context, parameter_overrides=over))
+
+
 @pytest.mark.parametrize("run", range(2))
 def test_every_period_sees_exactly_the_inputs_of_its_step(ros, run):
-    plant = ros.add(
-        PlantSimNode(
-            context=ros.context,
-            parameter_overrides=[
-                Parameter("lockstep", value=True),
-                Parameter("noise", value=False),
-                Parameter("lockstep_participants", value=["jitter_source", "consumer"]),
-            ],
-        )
-    )
+    plant = _lockstep_plant(ros, ["jitter_source", "consumer"])
     src = ros.add(Source(context=ros.context, parameter_overrides=_sim("jitter_source")))
     con = ros.add(Consumer(context=ros.context, parameter_overrides=_sim("consumer")))
     assert plant.wait_participants(30.0), plant.barrier.missing()
@@ -95,17 +93,7 @@ def test_a_participant_that_stops_is_named_in_the_simulators_error(ros):
     """A period that waits longer than lockstep_timeout_s is an ERROR naming what it waits for."""
     from lambda_common.diagnostics import ERROR
 
-    plant = ros.add(
-        PlantSimNode(
-            context=ros.context,
-            parameter_overrides=[
-                Parameter("lockstep", value=True),
-                Parameter("noise", value=False),
-                Parameter("lockstep_participants", value=["consumer"]),
-                Parameter("lockstep_timeout_s", value=0.5),
-            ],
-        )
-    )
+    plant = _lockstep_plant(ros, ["consumer"], Parameter("lockstep_timeout_s", value=0.5))
     src = ros.add(Source(context=ros.context, parameter_overrides=_sim("jitter_source")))  # not expected
     con = ros.add(Consumer(context=ros.context, parameter_overrides=_sim("consumer")))
     assert plant.wait_participants(30.0), plant.barrier.missing()

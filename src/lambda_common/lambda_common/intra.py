@@ -123,26 +123,17 @@ def spin(executor, bus: Bus | None, stop: threading.Event, period_s: float = 0.1
     on_exception : callable, optional
         ``on_exception(exc) -> keep_spinning`` for an exception a callback raised.
     """
-    from rclpy.executors import ExternalShutdownException
+    from lambda_common.runtime import spin_until_shutdown
 
-    if bus is not None:
-        bus.owner = threading.get_ident()
-    context = executor.context
+    if bus is None:
+        spin_until_shutdown(executor, stop, period_s, on_exception)
+        return
+    bus.owner = threading.get_ident()
     try:
-        while not stop.is_set() and context.ok():
-            try:
-                # what a drain left (a flood: see Bus.DRAIN_LIMIT) waits for no event
-                executor.spin_once(timeout_sec=0.0 if bus is not None and bus.pending() else period_s)
-                if bus is not None:
-                    bus.drain()
-            except (ExternalShutdownException, KeyboardInterrupt):
-                return
-            except Exception as exc:
-                if on_exception is None or not on_exception(exc):
-                    raise
+        # what a drain left (a flood: see Bus.DRAIN_LIMIT) waits for no event
+        spin_until_shutdown(executor, stop, period_s, on_exception, after_event=bus.drain, work_left=bus.pending)
     finally:
-        if bus is not None:
-            bus.owner = None
+        bus.owner = None
 
 
 class Bus:
@@ -365,8 +356,6 @@ _STORE: list = []
 
 class _View:
     """Attributes of a message under their field names, sequences as numpy arrays (what rosbags reads)."""
-
-    __slots__ = ("__dict__",)
 
 
 def _view_value(v):

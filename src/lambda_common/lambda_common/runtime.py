@@ -77,6 +77,8 @@ def spin_until_shutdown(
     stop: threading.Event,
     period_s: float = 0.05,
     on_exception: Callable[[BaseException], bool] | None = None,
+    after_event: Callable[[], None] | None = None,
+    work_left: Callable[[], int] | None = None,
 ) -> None:
     """Spin ``executor`` until ``stop`` is set or its context shuts down.
 
@@ -91,13 +93,19 @@ def spin_until_shutdown(
     on_exception : callable, optional
         ``on_exception(exc) -> keep_spinning`` for an exception raised by a callback; without
         it the exception propagates.
+    after_event : callable, optional
+        Called after every ``spin_once`` (e.g. :meth:`lambda_common.intra.Bus.drain`).
+    work_left : callable, optional
+        True while ``after_event`` left work: the next ``spin_once`` does not wait.
     """
     from rclpy.executors import ExternalShutdownException
 
     context = executor.context
     while not stop.is_set() and context.ok():
         try:
-            executor.spin_once(timeout_sec=period_s)
+            executor.spin_once(timeout_sec=0.0 if work_left is not None and work_left() else period_s)
+            if after_event is not None:
+                after_event()
         except (ExternalShutdownException, KeyboardInterrupt):
             return
         except Exception as exc:
