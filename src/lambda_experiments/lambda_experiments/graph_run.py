@@ -14,8 +14,9 @@ The experiment runner (:mod:`lambda_experiments.runner`) decides *what* runs; th
 * :func:`run_processes` / :func:`run_composed` -- start the nodes *together* and wait for them
   together (the plant simulator's start waits for its listeners, or for the lock-step participants),
   follow the run to its end, stop them together (the plant first, the recorder last) and check
-  their exit.  Separate processes spin on rclpy's EventsExecutor (``LAMBDA_TESTBED_EXECUTOR``);
-  the composed graph puts every node on one EventsExecutor in this process.
+  their exit.  Separate processes spin on rclpy's EventsExecutor (``LAMBDA_TESTBED_EXECUTOR``),
+  in lock-step under ``SCHED_BATCH`` (:func:`process_env`); the composed graph puts every node on
+  one EventsExecutor in this process.
 
 Problems come back as a list of sentences; an empty list is a good run.
 """
@@ -36,6 +37,7 @@ from pathlib import Path
 from lambda_common import contract as c
 
 __all__ = [
+    "process_env",
     "NodeSpec",
     "Monitor",
     "Progress",
@@ -447,6 +449,25 @@ def _verify_one(monitor: Monitor, spec: NodeSpec, timeout_s: float, reason=None)
 
 
 # ---------------------------------------------------------------------------- processes
+def process_env(lockstep: bool, domain_id: int | None = None, base: dict | None = None) -> dict:
+    """Return the environment of the node processes of a separate-process run.
+
+    The runner's environment plus: the EventsExecutor (``LAMBDA_TESTBED_EXECUTOR=events``),
+    unbuffered output, the run's ``ROS_DOMAIN_ID``, and in lock-step ``SCHED_BATCH``
+    (``LAMBDA_TESTBED_SCHED=batch``, :func:`lambda_common.runtime.apply_sched_policy`: a lock-step
+    run is throughput work, and the scheduler no longer preempts a publisher for every reader it
+    wakes).
+    """
+    from lambda_common.runtime import EXECUTOR_ENV, SCHED_ENV
+
+    env = {**(os.environ if base is None else base), EXECUTOR_ENV: "events", "PYTHONUNBUFFERED": "1"}
+    if lockstep:
+        env[SCHED_ENV] = "batch"
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    return env
+
+
 def _executable(spec: NodeSpec) -> Path:
     from ament_index_python.packages import get_package_prefix
 
@@ -501,12 +522,8 @@ def run_processes(
     domain_id: int | None = None,
 ) -> list[str]:
     """Run the graph as processes (see the module docstring) on ``domain_id``; return the problems."""
-    from lambda_common.runtime import EXECUTOR_ENV
-
     log_dir.mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, EXECUTOR_ENV: "events", "PYTHONUNBUFFERED": "1"}
-    if domain_id is not None:
-        env["ROS_DOMAIN_ID"] = str(domain_id)
+    env = process_env(lockstep, domain_id)
     procs: list[tuple[NodeSpec, subprocess.Popen, object]] = []
     problems: list[str] = []
 
