@@ -50,6 +50,7 @@ _BASIC = {
     "long double": ("d", 8),
 }
 _HEADER = b"\x00\x01\x00\x00"  # CDR_LE encapsulation, options 0
+_PAD = object()  # an alignment gap: no value
 
 
 def _number(v):
@@ -83,18 +84,18 @@ class FixedEncoder:
 
     def __init__(self, template, variable: Sequence[str]):
         self.variable = tuple(variable)
-        self._codes: list[str] = ["4s"]
-        self._values: list = [_HEADER]
-        self._slots: dict[str, tuple[int, int | None]] = {}  # path -> (first value index, length or None)
+        self._items: list[tuple[str, object]] = [("4s", _HEADER)]  # (struct code, value or _PAD)
+        self._slots: dict[str, tuple[int, int | None]] = {}  # path -> (first item index, length or None)
         self._offset = 0  # bytes after the encapsulation header
         self._walk(template, "")
         missing = [p for p in self.variable if p not in self._slots]
         if missing:
             raise ValueError(f"{type(template).__name__}: no numeric field {missing[0]!r} in the template")
-        self._struct = struct.Struct("<" + "".join(self._codes))
         self._where = [self._slots[p] for p in self.variable]
+        self._struct = struct.Struct("<" + "".join(code for code, _ in self._items))
         self.size = self._struct.size
-        args = [self._values[i] if n is None else self._values[i : i + n] for i, n in self._where]
+        self._fast = self._compile()
+        self.pack = self._fast  # the generated function itself: no extra call per message
         from lambda_common.intra import serialize
 
         try:
@@ -103,28 +104,27 @@ class FixedEncoder:
             raise ValueError(
                 f"{type(template).__name__}: cannot serialise the template to check the layout ({exc})"
             ) from exc
-        if self.pack(*args) != expected:
+        args = [self._items[i][1] if n is None else [v for _, v in self._items[i : i + n]] for i, n in self._where]
+        if self._slow(*args) != expected or self.pack(*args) != expected:
             raise ValueError(f"{type(template).__name__}: the fixed CDR layout does not reproduce the template's bytes")
 
     # -- layout --------------------------------------------------------------------------------
     def _pad(self, size: int) -> None:
         gap = -self._offset % size
         if gap:
-            self._codes.append(f"{gap}x")
+            self._items.append((f"{gap}x", _PAD))
             self._offset += gap
 
     def _primitive(self, code: str, size: int, value) -> int:
         self._pad(size)
-        self._codes.append(code)
-        self._values.append(value)
+        self._items.append((code, value))
         self._offset += size
-        return len(self._values) - 1
+        return len(self._items) - 1
 
     def _string(self, s) -> None:
         data = s.encode("utf-8") + b"\x00"
         self._primitive("I", 4, len(data))
-        self._codes.append(f"{len(data)}s")
-        self._values.append(data)
+        self._items.append((f"{len(data)}s", data))
         self._offset += len(data)
 
     def _walk(self, msg, prefix: str) -> None:
@@ -154,10 +154,8 @@ class FixedEncoder:
                 inner = typ.value_type
                 if isinstance(inner, BasicType):
                     code, size = _BASIC[inner.typename]
-                    first = len(self._values)
-                    for x in items:
-                        self._primitive(code, size, _number(x))
-                    self._slots[path] = (first, len(items))
+                    at = [self._primitive(code, size, _number(x)) for x in items]  # contiguous: one size
+                    self._slots[path] = (at[0] if at else len(self._items), len(items))
                 elif isinstance(inner, AbstractString):
                     for x in items:
                         self._string(x)
@@ -168,6 +166,59 @@ class FixedEncoder:
                 raise ValueError(f"{path}: field type {typ!r} not supported")
 
     # -- packing -------------------------------------------------------------------------------
+    def _compile(self):
+        """Build the packing function: constant runs pre-packed into one byte string each.
+
+        The function is generated source (as :mod:`dataclasses` does) so that a call is one
+        :meth:`struct.Struct.pack` of the arguments with no loop in Python.
+        """
+        var = {}  # item index -> argument expression
+        checks = []
+        for k, (i, n) in enumerate(self._where):
+            if n is None:
+                var[i] = f"a{k}"
+            else:
+                checks.append(f"len(a{k}) != {n}")
+                for j in range(n):
+                    var[i + j] = f"a{k}[{j}]"
+        codes, exprs, consts, run = [], [], {}, []
+
+        def flush():
+            if run:
+                data = struct.pack("<" + "".join(c for c, _ in run), *[v for _, v in run if v is not _PAD])
+                name = f"c{len(consts)}"
+                consts[name] = data
+                codes.append(f"{len(data)}s")
+                exprs.append(name)
+                run.clear()
+
+        for idx, (code, value) in enumerate(self._items):
+            if idx in var:
+                flush()
+                codes.append(code)
+                exprs.append(var[idx])
+            else:
+                run.append((code, value))
+        flush()
+        params = ", ".join(f"a{k}" for k in range(len(self._where)))
+        guard = f"    if {' or '.join(checks)}:\n        return slow({params})\n" if checks else ""
+        src = f"def pack({params}):\n{guard}    return packer({', '.join(exprs)})\n"
+        scope = {"packer": struct.Struct("<" + "".join(codes)).pack, "slow": self._slow, **consts}
+        exec(compile(src, f"<FixedEncoder {', '.join(self.variable)}>", "exec"), scope)
+        return scope["pack"]
+
+    def _slow(self, *values) -> bytes:
+        """Pack field by field, naming a field whose value has the wrong length."""
+        args = [v for _, v in self._items]
+        for (i, n), v, path in zip(self._where, values, self.variable, strict=True):
+            if n is None:
+                args[i] = v
+            else:
+                if len(v) != n:
+                    raise ValueError(f"{path}: {len(v)} values, the template has {n}")
+                args[i : i + n] = v
+        return self._struct.pack(*[a for a in args if a is not _PAD])
+
     def pack(self, *values) -> bytes:
         """Return the CDR bytes with ``values`` in the fields of :attr:`variable` (in that order).
 
@@ -175,17 +226,9 @@ class FixedEncoder:
         ------
         ValueError
             A sequence value's length differs from the template's.
+        TypeError
+            Not one value per field of :attr:`variable`.
         struct.error
             A value of the wrong type (a float for an integer field) or out of the field's range.
         """
-        args = self._values.copy()
-        for (i, n), v in zip(self._where, values, strict=True):
-            if n is None:
-                args[i] = v
-            else:
-                if len(v) != n:
-                    raise ValueError(
-                        f"{self.variable[self._where.index((i, n))]}: {len(v)} values, the template has {n}"
-                    )
-                args[i : i + n] = v
-        return self._struct.pack(*args)
+        return self._fast(*values)

@@ -102,7 +102,9 @@ def test_bad_paths_lengths_and_values_are_refused_with_the_field_named():
     enc = FixedEncoder(JointState(velocity=[1.0, 2.0]), (*STAMP, "velocity"))
     with pytest.raises(ValueError, match="velocity: 3 values, the template has 2"):
         enc.pack(1, 2, [1.0, 2.0, 3.0])
-    with pytest.raises(ValueError):  # too few arguments
+    with pytest.raises(ValueError, match="velocity: 1 values"):
+        enc.pack(1, 2, (5.0,))
+    with pytest.raises(TypeError):  # too few arguments
         enc.pack(1, 2)
     with pytest.raises(struct.error):  # a float for the int32 seconds
         enc.pack(1.5, 2, [1.0, 2.0])
