@@ -103,7 +103,9 @@ INTAKE_TEMPERATURE = Topic(
     QOS_SENSOR,
     "intake-manifold temperature T_im (the message's own unit)",
 )
-EXHAUST_LAMBDA = Topic("/testbed/exhaust/lambda", _F64, "1", QOS_SENSOR, "physical lambda sensor in the exhaust duct")
+EXHAUST_LAMBDA = Topic(
+    "/testbed/exhaust/lambda", _F64, "1", QOS_SENSOR, "physical lambda sensor in the exhaust duct"
+)
 EXHAUST_NOX = Topic("/testbed/exhaust/nox", _F64, "ppm", QOS_SENSOR, "NOx analyser")
 EXHAUST_OPACITY = Topic("/testbed/exhaust/opacity", _F64, "%", QOS_SENSOR, "opacity meter")
 EXHAUST_O2 = Topic("/testbed/exhaust/o2", _F64, "%", QOS_SENSOR, "exhaust oxygen, vol-% (J1939 SPN 3217)")
@@ -140,7 +142,9 @@ VIRTUAL_AIR_FLOW = Topic("/lambda/virtual/air_flow", _F64, "kg/s", QOS_SENSOR, "
 VIRTUAL_FUEL_FLOW = Topic("/lambda/virtual/fuel_flow", _F64, "kg/s", QOS_SENSOR, "estimated fuel flow m_f")
 
 # --- simulator-only truth
-SIM_LAMBDA_CYLINDER = Topic("/sim/lambda_cylinder", _F64, "1", QOS_SENSOR, "in-cylinder lambda (simulator truth)")
+SIM_LAMBDA_CYLINDER = Topic(
+    "/sim/lambda_cylinder", _F64, "1", QOS_SENSOR, "in-cylinder lambda (simulator truth)"
+)
 SIM_FUEL_FLOW = Topic("/sim/fuel_flow", _F64, "kg/s", QOS_SENSOR, "injected fuel flow (truth)")
 SIM_AIR_FLOW = Topic("/sim/air_flow", _F64, "kg/s", QOS_SENSOR, "cylinder air flow (truth)")
 SIM_EM_COMMAND_APPLIED = Topic(

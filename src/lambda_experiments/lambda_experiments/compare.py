@@ -169,7 +169,8 @@ def common_grid(t_a: np.ndarray, t_b: np.ndarray, dt: float | None = None) -> np
     lo, hi = max(t_a[0], t_b[0]), min(t_a[-1], t_b[-1])
     if not hi > lo:
         raise ValueError(
-            f"the signals do not overlap in time (a: {t_a[0]:.3f}..{t_a[-1]:.3f} s, b: {t_b[0]:.3f}..{t_b[-1]:.3f} s)"
+            f"the signals do not overlap in time (a: {t_a[0]:.3f}..{t_a[-1]:.3f} s, "
+            f"b: {t_b[0]:.3f}..{t_b[-1]:.3f} s)"
         )
     step = dt if dt else max(_spacing(t_a), _spacing(t_b))
     if not step > 0:

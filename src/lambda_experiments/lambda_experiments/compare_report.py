@@ -65,11 +65,13 @@ def _markdown(summary: dict) -> str:
         "",
         f"- a: `{summary['bags']['a']}` ({summary['names'][0]})",
         f"- b: `{summary['bags']['b']}` ({summary['names'][1]})",
-        f"- time base: {summary['time']} time relative to each bag's start, b shifted by {summary['shift_b_s']} s",
+        f"- time base: {summary['time']} time relative to each bag's start, "
+        f"b shifted by {summary['shift_b_s']} s",
         f"- reference for plateaus: `{summary['reference'] or 'none'}`",
         f"- result: **{'within tolerances' if summary['within_tolerances'] else 'OUTSIDE tolerances'}**",
         "",
-        "| signal (a = b) | samples | RMS | max deviation | at t [s] | mean error | max steady-state error | ok |",
+        "| signal (a = b) | samples | RMS | max deviation | at t [s] | mean error | max steady-state error"
+        " | ok |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for s in summary["signals"]:

@@ -389,7 +389,9 @@ def _markdown(title: str, summary: Mapping, plots: list[str], meta: Mapping) -> 
         )
     if "versus_baseline" in summary:
         lines += ["", "## Against the ICE-only baseline", ""]
-        lines.append("| step [N·m] | λ min | λ min (ICE only) | ∫ deficit | ∫ deficit (ICE only) | reduction [%] |")
+        lines.append(
+            "| step [N·m] | λ min | λ min (ICE only) | ∫ deficit | ∫ deficit (ICE only) | reduction [%] |"
+        )
         lines.append("|---|---|---|---|---|---|")
         for r in summary["versus_baseline"]:
             lines.append(
@@ -409,7 +411,9 @@ def _markdown(title: str, summary: Mapping, plots: list[str], meta: Mapping) -> 
         lines += assist_figures.markdown_lines(summary["assist"], summary.get("g_elm_step_times"))
     if summary["plateaus"]:
         lines += ["", "## Plateaus (settled last 30 %)", ""]
-        lines.append("| set-point [N·m] | N_tc [rpm] | p_im [bar] | N_tc − static [rpm] | p_im − static [bar] |")
+        lines.append(
+            "| set-point [N·m] | N_tc [rpm] | p_im [bar] | N_tc − static [rpm] | p_im − static [bar] |"
+        )
         lines.append("|---|---|---|---|---|")
         rpm = 60.0 / (2.0 * math.pi)
         for p in summary["plateaus"]:

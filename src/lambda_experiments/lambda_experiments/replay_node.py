@@ -202,7 +202,9 @@ class ReplayNode(Node):
         depth = self._p("queue_depth")
         for name, (msgtype, offered) in topics.items():
             out = remap.get(name, name)
-            self._pubs[name] = self.create_publisher(contract.msg_class(msgtype), out, playback_qos(offered, depth))
+            self._pubs[name] = self.create_publisher(
+                contract.msg_class(msgtype), out, playback_qos(offered, depth)
+            )
         starts = [i.start_ns for i in infos if i.message_count]
         first = min(starts) if starts else 0
         ends = [i.start_ns + i.duration_ns for i in infos if i.message_count]

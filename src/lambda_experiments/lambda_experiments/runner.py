@@ -652,7 +652,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--free-running", action="store_true", help="no lock-step barrier (faster nodes win; not deterministic)"
     )
-    ap.add_argument("--domain", type=int, help="ROS domain of the run (default: simulations reserve one of their own)")
+    ap.add_argument(
+        "--domain", type=int, help="ROS domain of the run (default: simulations reserve one of their own)"
+    )
     args = ap.parse_args(argv)
     try:
         out = run_experiment(

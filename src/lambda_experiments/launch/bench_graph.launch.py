@@ -23,59 +23,29 @@ def generate_launch_description():
     controller = PathJoinSubstitution(
         [FindPackageShare("lambda_mu_controller"), "config", LaunchConfiguration("controller")]
     )
-    return LaunchDescription(
-        [
-            DeclareLaunchArgument("interface", default_value="socketcan", description="python-can interface"),
-            DeclareLaunchArgument("channel", default_value="can0", description="CAN channel"),
-            DeclareLaunchArgument(
-                "controller",
-                default_value="mu_controller_1600rpm.yaml",
-                description="controller parameter file in lambda_mu_controller/config",
-            ),
-            DeclareLaunchArgument(
-                "profile", default_value="exp1_steps.yaml", description="load profile in waterbrake_bridge/config"
-            ),
-            DeclareLaunchArgument("bag", default_value="bags/bench_run", description="bag directory"),
-            DeclareLaunchArgument(
-                "live_view", default_value="false", description="stream the topics to Foxglove (WebSocket on 127.0.0.1)"
-            ),
-            DeclareLaunchArgument("live_view_port", default_value="8765", description="live view's TCP port"),
-            Node(
-                package="lambda_experiments",
-                executable="recorder",
-                name="recorder",
-                parameters=[graph, {"output_dir": LaunchConfiguration("bag")}],
-            ),
-            Node(
-                package="can_gateway",
-                executable="can_gateway",
-                name="can_gateway",
-                parameters=[
-                    graph,
-                    {"interface": LaunchConfiguration("interface"), "channel": LaunchConfiguration("channel")},
-                ],
-            ),
-            Node(
-                package="lambda_virtual_sensor", executable="virtual_sensor", name="virtual_sensor", parameters=[graph]
-            ),
-            Node(
-                package="lambda_mu_controller",
-                executable="mu_controller",
-                name="mu_controller",
-                parameters=[controller, graph],
-            ),
-            Node(
-                package="waterbrake_bridge",
-                executable="waterbrake_bridge",
-                name="waterbrake_bridge",
-                parameters=[graph, {"profile_file": LaunchConfiguration("profile")}],
-            ),
-            Node(
-                package="lambda_experiments",
-                executable="live_view",
-                name="live_view",
-                parameters=[{"port": LaunchConfiguration("live_view_port")}],
-                condition=IfCondition(LaunchConfiguration("live_view")),
-            ),
-        ]
-    )
+    return LaunchDescription([
+        DeclareLaunchArgument("interface", default_value="socketcan", description="python-can interface"),
+        DeclareLaunchArgument("channel", default_value="can0", description="CAN channel"),
+        DeclareLaunchArgument("controller", default_value="mu_controller_1600rpm.yaml",
+                              description="controller parameter file in lambda_mu_controller/config"),
+        DeclareLaunchArgument("profile", default_value="exp1_steps.yaml",
+                              description="load profile in waterbrake_bridge/config"),
+        DeclareLaunchArgument("bag", default_value="bags/bench_run", description="bag directory"),
+        DeclareLaunchArgument("live_view", default_value="false",
+                              description="stream the topics to Foxglove (WebSocket on 127.0.0.1)"),
+        DeclareLaunchArgument("live_view_port", default_value="8765", description="live view's TCP port"),
+        Node(package="lambda_experiments", executable="recorder", name="recorder",
+             parameters=[graph, {"output_dir": LaunchConfiguration("bag")}]),
+        Node(package="can_gateway", executable="can_gateway", name="can_gateway",
+             parameters=[graph, {"interface": LaunchConfiguration("interface"),
+                                 "channel": LaunchConfiguration("channel")}]),
+        Node(package="lambda_virtual_sensor", executable="virtual_sensor", name="virtual_sensor",
+             parameters=[graph]),
+        Node(package="lambda_mu_controller", executable="mu_controller", name="mu_controller",
+             parameters=[controller, graph]),
+        Node(package="waterbrake_bridge", executable="waterbrake_bridge", name="waterbrake_bridge",
+             parameters=[graph, {"profile_file": LaunchConfiguration("profile")}]),
+        Node(package="lambda_experiments", executable="live_view", name="live_view",
+             parameters=[{"port": LaunchConfiguration("live_view_port")}],
+             condition=IfCondition(LaunchConfiguration("live_view"))),
+    ])

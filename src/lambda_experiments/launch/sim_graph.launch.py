@@ -24,64 +24,31 @@ def generate_launch_description():
         [FindPackageShare("lambda_mu_controller"), "config", LaunchConfiguration("controller")]
     )
     sim_time = {"use_sim_time": LaunchConfiguration("accelerated")}
-    return LaunchDescription(
-        [
-            DeclareLaunchArgument("accelerated", default_value="true", description="simulated time on /clock"),
-            DeclareLaunchArgument("rate", default_value="4.0", description="simulated s per wall s"),
-            DeclareLaunchArgument(
-                "controller",
-                default_value="mu_controller_1600rpm.yaml",
-                description="controller parameter file in lambda_mu_controller/config",
-            ),
-            DeclareLaunchArgument(
-                "profile", default_value="exp1_steps.yaml", description="load profile in waterbrake_bridge/config"
-            ),
-            DeclareLaunchArgument("record", default_value="true", description="record an MCAP bag"),
-            DeclareLaunchArgument("bag", default_value="bags/sim_run", description="bag directory"),
-            DeclareLaunchArgument(
-                "live_view", default_value="false", description="stream the topics to Foxglove (WebSocket on 127.0.0.1)"
-            ),
-            DeclareLaunchArgument("live_view_port", default_value="8765", description="live view's TCP port"),
-            Node(
-                package="lambda_experiments",
-                executable="recorder",
-                name="recorder",
-                parameters=[graph, sim_time, {"output_dir": LaunchConfiguration("bag")}],
-                condition=IfCondition(LaunchConfiguration("record")),
-            ),
-            Node(
-                package="lambda_virtual_sensor",
-                executable="virtual_sensor",
-                name="virtual_sensor",
-                parameters=[graph, sim_time],
-            ),
-            Node(
-                package="lambda_mu_controller",
-                executable="mu_controller",
-                name="mu_controller",
-                parameters=[controller, graph, sim_time],
-            ),
-            Node(
-                package="waterbrake_bridge",
-                executable="waterbrake_bridge",
-                name="waterbrake_bridge",
-                parameters=[graph, sim_time, {"profile_file": LaunchConfiguration("profile")}],
-            ),
-            Node(
-                package="lambda_plant_sim",
-                executable="plant_sim",
-                name="plant_sim",
-                parameters=[
-                    graph,
-                    {"accelerated": LaunchConfiguration("accelerated"), "rate_factor": LaunchConfiguration("rate")},
-                ],
-            ),
-            Node(
-                package="lambda_experiments",
-                executable="live_view",
-                name="live_view",
-                parameters=[sim_time, {"port": LaunchConfiguration("live_view_port")}],
-                condition=IfCondition(LaunchConfiguration("live_view")),
-            ),
-        ]
-    )
+    return LaunchDescription([
+        DeclareLaunchArgument("accelerated", default_value="true", description="simulated time on /clock"),
+        DeclareLaunchArgument("rate", default_value="4.0", description="simulated s per wall s"),
+        DeclareLaunchArgument("controller", default_value="mu_controller_1600rpm.yaml",
+                              description="controller parameter file in lambda_mu_controller/config"),
+        DeclareLaunchArgument("profile", default_value="exp1_steps.yaml",
+                              description="load profile in waterbrake_bridge/config"),
+        DeclareLaunchArgument("record", default_value="true", description="record an MCAP bag"),
+        DeclareLaunchArgument("bag", default_value="bags/sim_run", description="bag directory"),
+        DeclareLaunchArgument("live_view", default_value="false",
+                              description="stream the topics to Foxglove (WebSocket on 127.0.0.1)"),
+        DeclareLaunchArgument("live_view_port", default_value="8765", description="live view's TCP port"),
+        Node(package="lambda_experiments", executable="recorder", name="recorder",
+             parameters=[graph, sim_time, {"output_dir": LaunchConfiguration("bag")}],
+             condition=IfCondition(LaunchConfiguration("record"))),
+        Node(package="lambda_virtual_sensor", executable="virtual_sensor", name="virtual_sensor",
+             parameters=[graph, sim_time]),
+        Node(package="lambda_mu_controller", executable="mu_controller", name="mu_controller",
+             parameters=[controller, graph, sim_time]),
+        Node(package="waterbrake_bridge", executable="waterbrake_bridge", name="waterbrake_bridge",
+             parameters=[graph, sim_time, {"profile_file": LaunchConfiguration("profile")}]),
+        Node(package="lambda_plant_sim", executable="plant_sim", name="plant_sim",
+             parameters=[graph, {"accelerated": LaunchConfiguration("accelerated"),
+                                 "rate_factor": LaunchConfiguration("rate")}]),
+        Node(package="lambda_experiments", executable="live_view", name="live_view",
+             parameters=[sim_time, {"port": LaunchConfiguration("live_view_port")}],
+             condition=IfCondition(LaunchConfiguration("live_view"))),
+    ])

@@ -97,11 +97,16 @@ def test_sigkill_loses_at_most_about_one_second_and_bag_recovers(ros, tmp_path):
     for topic in TOPICS:
         with br.open_bags(bag) as reader:
             conns = [x for x in reader.connections if x.topic == topic.name]
-            values = [br.deserialize(d, x.msgtype, reader.typestore).data for x, _, d in reader.messages(conns)]
+            values = [
+                br.deserialize(d, x.msgtype, reader.typestore).data for x, _, d in reader.messages(conns)
+            ]
         assert values == [float(i) for i in range(len(values))]  # a gap-free prefix of what was sent
         assert info.topics[topic.name].count == len(values)
         missing = [t for t, i in before_kill if i >= len(values)]
-        print(f"{topic.name}: recovered {len(values)} of {len(before_kill)} sent before the kill, lost {len(missing)}")
+        print(
+            f"{topic.name}: recovered {len(values)} of {len(before_kill)} sent before the kill, "
+            f"lost {len(missing)}"
+        )
         # flush every 0.5 s: what was lost was published in (about) the last second before the kill
         assert len(missing) <= 1.0 * RATE_HZ, (len(missing), len(before_kill))
         assert len(values) >= 0.5 * len(before_kill)

@@ -109,7 +109,9 @@ def test_topic_filter_remap_and_start_offset(ros, tmp_path):
         w.add_topic(c.EXHAUST_LAMBDA.name, "std_msgs/msg/Float64")
         for i in range(100):  # 10 ms apart: 1 s of recording
             for name in (c.LAMBDA_VIRTUAL.name, c.EXHAUST_LAMBDA.name):
-                w.write(name, t0 + i * 10_000_000, ts.serialize_cdr(f64(data=float(i)), "std_msgs/msg/Float64"))
+                w.write(
+                    name, t0 + i * 10_000_000, ts.serialize_cdr(f64(data=float(i)), "std_msgs/msg/Float64")
+                )
     got = {}
     sink = ros.node("filter_consumer")
     collect(sink, ["/replayed/lambda", c.EXHAUST_LAMBDA.name], got)
