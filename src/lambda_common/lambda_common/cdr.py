@@ -30,7 +30,7 @@ from __future__ import annotations
 import struct
 from collections.abc import Sequence
 
-__all__ = ["FixedEncoder"]
+__all__ = ["CDR_LE_HEADER", "FixedEncoder"]
 
 #: rosidl basic type -> (struct code, size [bytes]).
 _BASIC = {
@@ -49,7 +49,8 @@ _BASIC = {
     "double": ("d", 8),
     "long double": ("d", 8),
 }
-_HEADER = b"\x00\x01\x00\x00"  # CDR_LE encapsulation, options 0
+#: CDR encapsulation header of every message: little-endian CDR (``CDR_LE``), options 0.
+CDR_LE_HEADER = b"\x00\x01\x00\x00"
 _PAD = object()  # an alignment gap: no value
 
 
@@ -75,6 +76,16 @@ class FixedEncoder:
         (``"header.stamp.sec"``, ``"fluid_pressure"``) takes a number, a sequence or array of
         numbers (``"velocity"``) takes a sequence of the template's length.
 
+    Attributes
+    ----------
+    pack : callable
+        ``pack(*values) -> bytes``: the CDR bytes with ``values`` in the fields of ``variable`` (in
+        that order).  A function generated for this shape: a sequence value of the wrong length
+        raises :class:`ValueError` naming the field, a wrong number of values :class:`TypeError`,
+        a value of the wrong type or range (a float for an integer field) :class:`struct.error`.
+    size : int
+        Bytes of every message.
+
     Raises
     ------
     ValueError
@@ -84,7 +95,7 @@ class FixedEncoder:
 
     def __init__(self, template, variable: Sequence[str]):
         self.variable = tuple(variable)
-        self._items: list[tuple[str, object]] = [("4s", _HEADER)]  # (struct code, value or _PAD)
+        self._items: list[tuple[str, object]] = [("4s", CDR_LE_HEADER)]  # (struct code, value or _PAD)
         self._slots: dict[str, tuple[int, int | None]] = {}  # path -> (first item index, length or None)
         self._offset = 0  # bytes after the encapsulation header
         self._walk(template, "")
@@ -94,8 +105,7 @@ class FixedEncoder:
         self._where = [self._slots[p] for p in self.variable]
         self._struct = struct.Struct("<" + "".join(code for code, _ in self._items))
         self.size = self._struct.size
-        self._fast = self._compile()
-        self.pack = self._fast  # the generated function itself: no extra call per message
+        self.pack = self._compile()  # the generated function itself: no extra call per message
         from lambda_common.intra import serialize
 
         try:
@@ -218,17 +228,3 @@ class FixedEncoder:
                     raise ValueError(f"{path}: {len(v)} values, the template has {n}")
                 args[i : i + n] = v
         return self._struct.pack(*[a for a in args if a is not _PAD])
-
-    def pack(self, *values) -> bytes:
-        """Return the CDR bytes with ``values`` in the fields of :attr:`variable` (in that order).
-
-        Raises
-        ------
-        ValueError
-            A sequence value's length differs from the template's.
-        TypeError
-            Not one value per field of :attr:`variable`.
-        struct.error
-            A value of the wrong type (a float for an integer field) or out of the field's range.
-        """
-        return self._fast(*values)

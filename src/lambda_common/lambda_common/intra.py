@@ -45,6 +45,7 @@ from collections import deque
 from collections.abc import Callable
 
 from lambda_common import contract
+from lambda_common.cdr import CDR_LE_HEADER
 
 __all__ = ["Bus", "attach", "bus_for", "copy_message", "enable", "spin"]
 
@@ -297,7 +298,6 @@ def _with_info(sub) -> bool:
 _SERDES: list = []
 #: Serialiser per message class (:func:`serialize`).
 _SERIALIZERS: dict[type, Callable] = {}
-_CDR_LE = b"\x00\x01\x00\x00"
 
 
 def _serdes():
@@ -334,7 +334,7 @@ def _make_serializer(cls) -> Callable:
     typename = f"{module[0]}/{module[1]}/{cls.__name__}" if len(module) >= 2 else cls.__name__
     if typename == "std_msgs/msg/Float64" and sys.byteorder == "little":
         pack = struct.Struct("<d").pack
-        return lambda m: _CDR_LE + pack(m.data)
+        return lambda m: CDR_LE_HEADER + pack(m.data)
     try:
         from rosbags.typesys import Stores, get_typestore
 

@@ -61,19 +61,20 @@ class _Channel:
 
     def __init__(self, pub, template, variable: tuple[str, ...], raw: bool):
         self.pub, self.msg = pub, template
-        self._set = []
-        for path in variable:
-            *parents, attr = path.split(".")
-            obj = template
-            for name in parents:
-                obj = getattr(obj, name)
-            self._set.append((obj, attr))
         self._pack = None
         if raw:
             try:
                 self._pack = FixedEncoder(template, variable).pack
             except ValueError:
-                self._pack = None
+                pass  # typed, below
+        self._set = []  # (object, attribute) per variable field, for typed sending
+        if self._pack is None:
+            for path in variable:
+                *parents, attr = path.split(".")
+                obj = template
+                for name in parents:
+                    obj = getattr(obj, name)
+                self._set.append((obj, attr))
 
     @property
     def raw(self) -> bool:
