@@ -52,7 +52,9 @@ __all__ = ["Bus", "attach", "bus_for", "copy_message", "enable", "spin"]
 _BUSES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 #: Topics that always go through DDS.  ``/clock``: a time source fed from :meth:`Bus.drain`
 #: instead of an executor callback made rclpy's EventsExecutor call a node's sim-time timer twice
-#: at one time (the second call skipping the next period), observed in the lock-step graph.
+#: at one time (the second call skipping the next period), observed in the lock-step graph.  (A
+#: late /clock event through DDS does it too; :meth:`lambda_common.lockstep.Participant._redispatched`
+#: holds such a second call until the period it took away.)
 DDS_ONLY = frozenset({contract.CLOCK.name})
 
 

@@ -31,9 +31,15 @@ recorder :data:`LAST`).  Participants that exchange data must be at different st
   data; its log times in a recording are those of the step it arrived in).  Its timers on the node
   clock that fire at ``t_k`` are held until then (they are the node's step work), and it
   acknowledges ``t_k`` once they and its subscription callbacks have run, with its own counts.
+  Each such timer runs once per period it is due at, even when rclpy's EventsExecutor dispatches
+  it twice at one time (a late ``/clock`` event, e.g. of the coordinator's repeat below: see
+  :meth:`Participant._redispatched`).
   Each member subscribes only its producers' acknowledgements (the coordinator everyone's).
 * the coordinator advances to ``t_{k+1}`` once every participant acknowledged ``t_k`` and it took
-  the inputs they published (EM command, brake and speed set-points).
+  the inputs they published (EM command, brake and speed set-points).  While a step waits it
+  repeats ``/clock`` and its announcement (every 0.2 s of wall time, in case the best-effort
+  ``/clock`` was lost); participants ignore a repeated announcement, and nothing a run computes
+  may depend on a repeat.
 
 So stage ``s`` sees at step ``k`` everything lower stages published up to ``t_k`` and everything
 else up to ``t_{k-1}``, never more: a controller at stage 2 uses the estimate the sensor (stage 1)
@@ -605,6 +611,9 @@ class Participant(_Barrier):
         super().__init__(node, stage, enabled, track_subscriptions)
         self._ready_fn = ready
         self._deferred: list[Callable[[], None]] = []
+        self._late: list[tuple[int, Callable[[], None]]] = []  # (due [ns], callback): see _redispatched
+        #: Timer dispatches rclpy repeated at one clock time (each held until the period it took away).
+        self.redispatched = 0
         self._gated: list = []
         self._checking = False
         self._again = False
@@ -636,9 +645,15 @@ class Participant(_Barrier):
             return  # wall-clock timers are not step work
         callback = tmr.callback
         self._gated.append(tmr)
+        last = [None]  # node clock at the timer's last dispatch [ns]
 
         def gated():
+            t_ns = self.node.get_clock().now().nanoseconds
             with self._lock:
+                if t_ns == last[0]:  # dispatched twice at one time: see _redispatched
+                    self._redispatched(tmr, t_ns, callback)
+                    return
+                last[0] = t_ns
                 now = self.book.current is not None and self.book.inputs_complete()
                 if not now:
                     self._deferred.append(callback)
@@ -647,6 +662,38 @@ class Participant(_Barrier):
                 self.check()
 
         tmr.callback = gated
+
+    def _redispatched(self, tmr, t_ns: int, callback: Callable[[], None]) -> None:
+        """Hold the period rclpy took from a timer it dispatched twice at one clock time (under the lock).
+
+        rclpy's EventsExecutor (Jazzy) enqueues a dispatch for every ready timer each time it
+        updates a clock's timers, without looking whether one is queued already; it updates on
+        every jump of the clock and after the last dispatch.  When a ``/clock`` sample's event was
+        queued before a timer's dispatch and takes the next step's time once that dispatch's step
+        is complete (depth 1: the simulator's repeated ``/clock`` in a composed graph, whose next
+        step is published from the last acknowledgement's callback), two updates find the timer
+        ready and it is dispatched twice; each ``rcl_timer_call`` moves it one period on, so it
+        would run twice at ``t_k`` and not at ``t_{k+1}``.  The second dispatch is that skipped
+        period: it waits for its time (now + time to the next call - period) and runs then.
+        """
+        try:
+            left = tmr.time_until_next_call()
+            period = int(tmr.timer_period_ns)
+        except Exception:  # destroyed meanwhile
+            return
+        if left is not None:
+            self._late.append((t_ns + int(left) - period, callback))
+            self.redispatched += 1
+
+    def _take_late(self) -> None:
+        """Move the held periods whose time has come to the deferred callbacks (under the lock)."""
+        if not self._late:
+            return
+        t_ns = self.node.get_clock().now().nanoseconds
+        due = [item for item in self._late if item[0] <= t_ns]
+        if due:
+            self._late = [item for item in self._late if item[0] > t_ns]
+            self._deferred.extend(callback for _t, callback in sorted(due, key=lambda item: item[0]))
 
     def _changed(self) -> None:
         self.check()
@@ -703,10 +750,12 @@ class Participant(_Barrier):
                     step = self.book.current
                     if step is None or not self.book.inputs_complete():
                         return
+                    self._take_late()
                     deferred, self._deferred = self._deferred, []
                 for callback in deferred:
                     callback()
                 with self._lock:
+                    self._take_late()
                     if self._deferred or self._again:
                         continue
                     if self.node.get_clock().now().nanoseconds < step:
