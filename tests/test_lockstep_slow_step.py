@@ -1,20 +1,168 @@
-"""A participant's timer that rclpy's EventsExecutor dispatches twice at one clock time runs once per period.
+"""A lock-step step that waits long enough for the simulator to repeat ``/clock``: nothing changes.
 
-The composed graph's repeated ``/clock`` (the simulator's nudge while a step waits) could make the
-EventsExecutor dispatch a 10 ms timer on simulated time twice at one step and skip the next one
-(two ``UpdateTimers`` queued before the dispatch, each enqueuing a ``DispatchTimer``; each
-``rcl_timer_call`` moves the timer one period on).  The test forces it without the simulator.
+While a step waits more than 0.2 s of wall time the plant simulator publishes ``/clock`` and its
+announcement again (``PlantSimNode._on_housekeeping``: a best-effort ``/clock`` may be lost).
+Whether that happens depends on the machine's load -- the first step of a run (first calls of
+the estimator, the controller ...) often takes that long on a loaded machine -- so nothing that
+follows from the repeat may show in a run's data or its bag.  Before this was fixed it showed
+in the bags of both graphs, and in the composed graph (one thread, in-process delivery:
+:mod:`lambda_common.intra`) in what the nodes computed too:
+
+* the recorder wrote the repeated ``/clock`` sample as a second ``/clock`` message (logged with
+  the step it arrived in), so the bag of a run with a slow step had one message more than the
+  same run's bag without (``test_composed_graph_gives_the_figures_of_separate_processes`` failed
+  on loaded machines: on CI about one run in six);
+* composed, the repeated sample's event, queued behind the step's timer dispatches and taken
+  once the next step's ``/clock`` had replaced it (depth 1), made rclpy's EventsExecutor dispatch
+  a 10 ms timer on simulated time twice at the next step and skip the one after (two
+  ``UpdateTimers`` queued before the dispatch, each enqueuing a ``DispatchTimer``; each
+  ``rcl_timer_call`` moves the timer one period on): the controller computed twice at 20 ms and
+  not at 30 ms.
+
+The first test makes a participant's callback of the second step sleep 0.3 s, so the simulator
+repeats that step's ``/clock`` (forced: the bag must still hold exactly one ``/clock`` per step,
+at that step's time, and every period of the participant's timer must run once; whether the
+repeat's event also lands behind the timer's dispatch depends on the order rclpy queues them).
+The last test forces rclpy's double dispatch itself, without the simulator.
 """
 
+import struct
 import threading
 import time
 
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from lambda_common import contract as c
+from lambda_common import intra
 from lambda_common.lockstep import Participant
 
 STEP_NS = 10_000_000
+N = 10  # steps of the run (end_time_s = N * 10 ms)
+SLOW_S = 0.3  # wall time of the slow callback: more than the simulator's 0.2 s before it repeats /clock
+SLOW_STEP = 2  # the step whose callback is slow (advanced by the last acknowledgement of the one before)
+F64 = c.msg_class(c.LAMBDA_REFERENCE)
+
+
+class Ticker(Node):
+    """A stage-1 participant: a 10 ms timer on simulated time publishes the time of each call."""
+
+    def __init__(self, **kwargs):
+        super().__init__("ticker", **kwargs)
+        self.lockstep = Participant(self, stage=1)
+        self.ticks: list[int] = []
+        self.joints = 0
+        self.slowed = False
+        self.pub = self.create_publisher(F64, c.LAMBDA_REFERENCE.name, c.qos_profile(c.LAMBDA_REFERENCE))
+        js = c.JOINT_STATES
+        self.create_subscription(c.msg_class(js), js.name, self._on_joints, c.qos_profile(js))
+        self.create_timer(STEP_NS * 1e-9, self._tick)
+
+    def _on_joints(self, _msg) -> None:
+        self.joints += 1
+        if self.joints == SLOW_STEP:  # that step's plant outputs: in-process, before its /clock is taken
+            self.slowed = True
+            time.sleep(SLOW_S)
+
+    def _tick(self) -> None:
+        t = self.get_clock().now().nanoseconds
+        self.ticks.append(t)
+        self.pub.publish(F64(data=float(t)))
+
+
+def _run(tmp_path, domain_id):
+    """Run plant, ticker and recorder composed in lock-step for N steps; return (ticker, clocks published, bag)."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from lambda_experiments.recorder_node import RecorderNode
+    from lambda_plant_sim.plant_sim_node import PlantSimNode
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    bus = intra.enable(ctx)
+    sim = [Parameter("use_sim_time", value=True), Parameter("lockstep", value=True)]
+    topics = [c.CLOCK.name, c.JOINT_STATES.name, c.LAMBDA_REFERENCE.name]
+    bag_dir = tmp_path / "bag"
+    recorder = RecorderNode(
+        context=ctx,
+        parameter_overrides=[*sim, Parameter("output_dir", value=str(bag_dir)), Parameter("topics", value=topics)],
+    )
+    ticker = Ticker(context=ctx, parameter_overrides=sim)
+    plant = PlantSimNode(
+        context=ctx,
+        parameter_overrides=[
+            Parameter("accelerated", value=True),
+            Parameter("rate_factor", value=100.0),
+            Parameter("noise", value=False),
+            Parameter("wait_for_subscribers", value=0),
+            Parameter("lockstep_participants", value=["recorder", "ticker"]),
+            Parameter("end_time_s", value=N * STEP_NS * 1e-9),
+        ],
+    )
+    published = []
+    send_clock = plant._out.publish_clock
+
+    def publish_clock(t_ns):
+        published.append(int(t_ns))
+        send_clock(t_ns)
+
+    plant._out.publish_clock = publish_clock
+    ex = EventsExecutor(context=ctx)
+    for node in (recorder, ticker, plant):
+        ex.add_node(node)
+    stop = threading.Event()
+    th = threading.Thread(target=intra.spin, args=(ex, bus, stop), daemon=True)
+    th.start()
+    try:
+        deadline = time.monotonic() + 60.0
+        while not (plant.diagnostics.get("lockstep") or (0, ""))[1].startswith("run complete"):
+            assert time.monotonic() < deadline, plant.barrier.missing()
+            time.sleep(0.01)
+    finally:
+        stop.set()
+        th.join(5.0)
+        for node in (plant, ticker, recorder):  # the recorder last: it closes the bag
+            node.destroy_node()
+        ex.shutdown()
+        ctx.try_shutdown()
+    assert not recorder.finalise_error
+    return ticker, published, bag_dir
+
+
+def test_a_slow_step_changes_neither_the_timers_nor_the_bag(tmp_path, ros_domain_id):
+    from lambda_experiments import bag_reader
+
+    ticker, published, bag_dir = _run(tmp_path, ros_domain_id)
+    steps = [k * STEP_NS for k in range(1, N + 1)]
+    # the interleaving was forced: the simulator repeated /clock while the first step waited
+    assert ticker.slowed and len(published) > N and sorted(set(published)) == steps, published
+    # every period of the participant's timer ran once, at its time
+    assert [t for t in ticker.ticks if t > 0] == steps
+    by_topic: dict[str, list] = {}
+    for m in bag_reader.iter_messages(bag_dir):
+        by_topic.setdefault(m.topic, []).append(m)
+    # one /clock per step, logged at the time it carries
+    clocks = [(m.timestamp_ns, struct.unpack_from("<iI", bytes(m.data), 4)) for m in by_topic[c.CLOCK.name]]
+    assert [(t, s * 1_000_000_000 + ns) for t, (s, ns) in clocks] == [(t, t) for t in steps]
+    # the participant's output of each step, logged with that step
+    ref = by_topic[c.LAMBDA_REFERENCE.name]
+    assert [m.timestamp_ns for m in ref] == steps
+    assert [struct.unpack_from("<d", bytes(m.data), 4)[0] for m in ref] == [float(t) for t in steps]
+    assert sorted(m.timestamp_ns for m in by_topic[c.JOINT_STATES.name]) == steps
+
+
+def test_the_recorders_step_clock_is_the_bytes_dds_delivers():
+    """The ``/clock`` message the lock-step recorder writes for a step is the CDR of ``rosgraph_msgs/Clock``."""
+    from rosgraph_msgs.msg import Clock
+
+    from lambda_experiments.recorder_core import step_clock_cdr
+
+    for t_ns in (10_000_000, 6_010_000_000, 86_400 * 1_000_000_000 + 1):
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
+        assert step_clock_cdr(t_ns) == intra.serialize(msg), t_ns
 
 
 def test_a_timer_rclpy_dispatches_twice_at_one_time_still_runs_once_per_period(ros_domain_id):

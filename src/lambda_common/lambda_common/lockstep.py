@@ -39,7 +39,8 @@ recorder :data:`LAST`).  Participants that exchange data must be at different st
   the inputs they published (EM command, brake and speed set-points).  While a step waits it
   repeats ``/clock`` and its announcement (every 0.2 s of wall time, in case the best-effort
   ``/clock`` was lost); participants ignore a repeated announcement, and nothing a run computes
-  may depend on a repeat.
+  or records may depend on a repeat (a lock-step recorder writes ``/clock`` once per step from the
+  announcement, not what DDS delivers).
 
 So stage ``s`` sees at step ``k`` everything lower stages published up to ``t_k`` and everything
 else up to ``t_{k-1}``, never more: a controller at stage 2 uses the estimate the sensor (stage 1)

@@ -36,10 +36,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import struct
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 from lambda_common import contract
+from lambda_common.cdr import CDR_LE_HEADER
 from lambda_common.diagnostics import ERROR, OK, WARN
 from lambda_experiments.bag_writer import DISK_STOP_BYTES, DISK_WARN_BYTES
 
@@ -65,6 +67,7 @@ __all__ = [
     "parameter_problems",
     "recorder_diagnostics",
     "status_line",
+    "step_clock_cdr",
     "subscription_changes",
     "subscription_depth",
     "wanted_topics",
@@ -188,6 +191,26 @@ class StepLabels:
         """Return every waiting message labelled with ``t_ns`` [ns] (a step announced, or the bag closed)."""
         waiting, self._waiting = self._waiting, []
         return [(topic, t_ns, data) for topic, data in waiting]
+
+
+_CLOCK = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
+
+
+def step_clock_cdr(t_ns: int) -> bytes:
+    """Return the CDR of the ``rosgraph_msgs/Clock`` message of time ``t_ns`` [ns] (a lock-step step's ``/clock``).
+
+    In lock-step the recorder writes a step's ``/clock`` itself when the step is announced: the
+    simulator publishes exactly one ``/clock`` per step, but on a best-effort topic (not counted by
+    the barrier) and again while a step waits (the nudge after a lost sample, a question of wall
+    time), so what DDS delivers is not what a bag of the run must hold.
+
+    Examples
+    --------
+    >>> step_clock_cdr(1_020_000_000).hex()
+    '0001000001000000002d3101'
+    """
+    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
+    return CDR_LE_HEADER + _CLOCK.pack(sec, nanosec)
 
 
 class BagCounts:

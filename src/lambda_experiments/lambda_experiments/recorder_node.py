@@ -38,7 +38,11 @@ min_free_warn_mb, min_free_error_mb : float
 lockstep : bool
     Take part in the lock-step barrier (:mod:`lambda_common.lockstep`, stage ``LAST``): each
     message is logged with the simulated time of the step it belongs to (not its arrival time),
-    and simulated time advances only once the recorder took everything of a step.
+    and simulated time advances only once the recorder took everything of a step.  ``/clock``
+    (when recorded) is written from the barrier: one message per step, at the step's time, when
+    the step is announced (:func:`~lambda_experiments.recorder_core.step_clock_cdr`); the samples
+    DDS delivers are not written (best effort, not counted by the barrier, and repeated by the
+    simulator while a step waits: their number depends on the machine's load).
 
 Diagnostics: component ``recorder`` with ``received``, ``written``, ``not_written``, ``lost``
 (DDS message-lost events), ``gaps`` (messages missing in a publisher's sequence numbers, topics
@@ -94,6 +98,7 @@ from lambda_experiments.recorder_core import (
     parameter_problems,
     recorder_diagnostics,
     status_line,
+    step_clock_cdr,
     subscription_changes,
     subscription_depth,
     wanted_topics,
@@ -367,6 +372,8 @@ class RecorderNode(Node):
         self._counts.lost_on(topic, int(status.total_count_change))
 
     def _on_message(self, topic: str, data: bytes, seq: int | None) -> None:
+        if topic == contract.CLOCK.name and self._lockstep.enabled:
+            return  # written once per step from the barrier (_on_step)
         with self._lock:
             tally = self._tally.get(topic)
             if tally is not None:
@@ -402,10 +409,17 @@ class RecorderNode(Node):
             self._write(bag, topic, stamp, data)
 
     def _on_step(self, t_ns: int) -> None:
-        """Lock-step: a step was announced; what arrived before its announcement belongs to it."""
+        """Lock-step: a step was announced; what arrived before its announcement belongs to it, and its ``/clock``."""
         with self._lock:
             labelled = self._labels.release(t_ns)
             bag = self._bag
+            clock = contract.CLOCK.name
+            if clock in self._subs:
+                tally = self._tally.get(clock)
+                if tally is not None:
+                    tally.seen(None, False)
+                self._received[clock] = self._received.get(clock, 0) + 1
+                labelled.append((clock, t_ns, step_clock_cdr(t_ns)))
             if bag is not None:
                 self._write_all(bag, labelled)
 

@@ -37,7 +37,10 @@ accelerated lock-step, deterministic (``accelerated:=true`` and ``lockstep_parti
     EM command's staleness is judged on simulated time.  A period that waits more than
     ``lockstep_timeout_s`` of wall time is an ERROR in the ``lockstep`` diagnostic naming what it
     waits for; ``/clock`` and the announcement are repeated every 0.2 s while it waits (a lost
-    best-effort ``/clock``).
+    best-effort ``/clock``).  Whether a repeat happens is a question of wall time, so nothing may
+    follow from it: participants ignore a repeated announcement, the lock-step recorder writes
+    ``/clock`` once per step itself, and a participant's timer that rclpy dispatches twice because
+    of a repeat's late event runs once per period all the same (:mod:`lambda_common.lockstep`).
 lock-step (``lockstep:=true``)
     No timer: the owner calls :meth:`PlantSimNode.advance` (e.g. from a test) to step the plant
     by whole periods without waiting for wall time; ``/clock`` and stamps as in accelerated mode.
@@ -444,7 +447,8 @@ class PlantSimNode(Node):
         if b.complete():
             return
         waited = b.waited_s()
-        if waited > self._nudge.period_s and self._nudge.due(now):  # a lost best-effort /clock: say it again
+        # a lost best-effort /clock: say it again (harmless when it was not lost: see the module docstring)
+        if waited > self._nudge.period_s and self._nudge.due(now):
             with self._lock:
                 if self.plant is not None:
                     self._out.publish_clock(self._ns(self.plant.time))
