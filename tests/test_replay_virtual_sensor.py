@@ -5,6 +5,10 @@ estimator follows a fast transient), the virtual sensor (``trigger: sample``, on
 sample) and the recorder, composed in-process on a single-threaded executor.  Offline: the bag's
 sensor topics (not ``/lambda/*``) are replayed with the replay node into a fresh virtual sensor;
 its ``/lambda/virtual`` sequence must equal the live one, value for value and in order.
+
+The replay runs in lock-step with the offline sensor (``lockstep_participants``): played on wall
+time, a loaded machine's executor fell behind the sensor's 50-deep queues and CI got 141 of 200
+estimates; in lock-step each step of bag time waits until the sensor took the step's samples.
 """
 
 import numpy as np
@@ -91,8 +95,8 @@ def test_replayed_virtual_sensor_equals_the_live_trace(ros_single, tmp_path):
     n_js = sum(1 for _ in br.iter_messages(bag, topics=[c.JOINT_STATES.name]))
     assert n_js >= len(live)
 
-    # offline: a fresh virtual sensor fed by the replay of the bag's sensor topics only
-    offline_vs = ros.add(VirtualSensorNode(context=ros.context))
+    # offline: a fresh virtual sensor fed by the replay of the bag's sensor topics only, in lock-step
+    offline_vs = ros.add(VirtualSensorNode(context=ros.context, parameter_overrides=_ov({"lockstep": True})))
     replayed = []
     sink = ros.node("replay_test_sink")
     _collect(sink, replayed)
@@ -103,8 +107,8 @@ def test_replayed_virtual_sensor_equals_the_live_trace(ros_single, tmp_path):
                 {
                     "bags": [str(bag)],
                     "topics": [t.name for t in SENSORS],  # not /lambda/*: the estimate is recomputed
-                    "rate": 4.0,
-                    "wait_for_subscribers": len(SENSORS),
+                    "rate": 100.0,  # an upper bound: each step waits for the sensor anyway
+                    "lockstep_participants": ["virtual_sensor"],
                     "publish_clock": False,
                 }
             ),

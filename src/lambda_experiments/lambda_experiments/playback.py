@@ -1,14 +1,19 @@
 """Playback schedule of recorded messages (pure: no rclpy, no sleeping).
 
 The replay node asks :class:`Schedule` when each message is due on the wall
-clock and which bag time ``/clock`` shows at a given wall instant.
+clock and which bag time ``/clock`` shows at a given wall instant; in lock-step
+it plays :func:`lockstep_steps`, the recording cut into steps of bag time.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from typing import TypeVar
 
-__all__ = ["ClockPacer", "Schedule", "parse_remap"]
+__all__ = ["ClockPacer", "Schedule", "lockstep_steps", "parse_remap"]
+
+M = TypeVar("M")
 
 
 @dataclass(frozen=True)
@@ -79,6 +84,57 @@ class ClockPacer:
         self.next_s += self.period_s
         if self.next_s <= now_s:  # late (a loaded machine): restart the grid, do not burst
             self.next_s = now_s + self.period_s
+
+
+def lockstep_steps(messages: Iterable[M], start_ns: int, period_ns: int) -> Iterator[tuple[int, list[M]]]:
+    """Cut a recording into lock-step steps of bag time.
+
+    Step ``k`` has the time ``t_k = start_ns + k * period_ns`` and the messages logged in
+    ``(t_{k-1}, t_k]`` (step 0: those at ``start_ns`` or before), so a message is never played
+    in a step before its log time, and a bag recorded in lock-step (every message logged at its
+    step's time) is played back step for step when ``period_ns`` is the recording's period.
+    Steps without messages are yielded too (simulated time advances evenly); the last step is
+    the first one at or after the last message.
+
+    Parameters
+    ----------
+    messages : iterable
+        The messages in log-time order, each with an integer ``timestamp_ns`` attribute.
+    start_ns : int
+        Time of step 0 [ns].
+    period_ns : int
+        Bag time between steps [ns], > 0.
+
+    Yields
+    ------
+    (int, list)
+        The step's time [ns] and its messages in log-time order.
+
+    Raises
+    ------
+    ValueError
+        If ``period_ns`` is not positive or a message is older than the one before it.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as M
+    >>> msgs = [M(timestamp_ns=t) for t in (0, 10, 10, 35)]
+    >>> [(t, [m.timestamp_ns for m in ms]) for t, ms in lockstep_steps(msgs, 0, 10)]
+    [(0, [0]), (10, [10, 10]), (20, []), (30, []), (40, [35])]
+    """
+    if not period_ns > 0:
+        raise ValueError(f"period_ns must be > 0, got {period_ns}")
+    t_k, batch, last = int(start_ns), [], None
+    for m in messages:
+        ts = int(m.timestamp_ns)
+        if last is not None and ts < last:
+            raise ValueError(f"message at {ts} ns comes after one at {last} ns: not in log-time order")
+        last = ts
+        while ts > t_k:
+            yield t_k, batch
+            t_k, batch = t_k + int(period_ns), []
+        batch.append(m)
+    yield t_k, batch  # the last message's step (step 0 alone for an empty recording)
 
 
 def parse_remap(rules) -> dict[str, str]:

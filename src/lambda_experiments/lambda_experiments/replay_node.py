@@ -34,9 +34,25 @@ wait_timeout_s : float
     Longest wait for subscribers [s].
 queue_depth : int
     History depth of the replay publishers.
+lockstep_participants : string array
+    Read-only.  Names of nodes started with ``lockstep:=true`` (``[""]``: none, wall-time
+    pacing as above).  With names the replay coordinates the lock-step barrier on bag time
+    (:mod:`lambda_common.lockstep`, the plant simulator's role): it waits until every named node
+    is ready, then plays the recording in steps of ``lockstep_period_s`` of bag time (each
+    message in the first step at or after its log time, see
+    :func:`~lambda_experiments.playback.lockstep_steps`) and starts a step only once every
+    participant has taken the previous step's messages and finished its work.  Nothing is lost
+    to a slow reader and the participants compute the same numbers whatever the machine's load;
+    ``rate`` is then an upper bound on the pace.  A participant with ``use_sim_time`` needs
+    ``publish_clock`` (its steps wait for ``/clock``).  ``loop`` cannot be combined with it
+    (simulated time only runs forward), and once the first step is out no parameter can change.
+lockstep_period_s : float
+    Bag time per lock-step step [s], in (0, 60] (default 0.01: the plant simulator's period).
+lockstep_timeout_s : float
+    A step waiting longer than this (wall time) is an ERROR naming what it waits for, in [0.1, 3600].
 
-Changing any parameter restarts playback from the start.  Diagnostics:
-component ``replay`` with ``published``, ``total``, ``loops``, ``bag_time``.
+Changing any parameter restarts playback from the start (not in lock-step once started).
+Diagnostics: component ``replay`` with ``published``, ``total``, ``loops``, ``bag_time``.
 """
 
 from __future__ import annotations
@@ -45,17 +61,20 @@ import sys
 import threading
 import time
 
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
+from lambda_common.lockstep import Coordinator
 from lambda_common.runtime import run_node
 from lambda_experiments import bag_reader
-from lambda_experiments.playback import ClockPacer, Schedule, parse_remap
+from lambda_experiments.playback import ClockPacer, Schedule, lockstep_steps, parse_remap
 from lambda_experiments.qos_convert import playback_qos
 
 __all__ = ["ReplayNode", "main"]
+
+_NUDGE_S = 0.5  # a lock-step step waiting this long re-sends /clock and its announcement (best-effort /clock)
 
 
 class ReplayNode(Node):
@@ -80,6 +99,13 @@ class ReplayNode(Node):
         self.declare_parameter("wait_for_subscribers", 0)
         self.declare_parameter("wait_timeout_s", 10.0)
         self.declare_parameter("queue_depth", 1000)
+        self.declare_parameter("lockstep_participants", [""], ParameterDescriptor(read_only=True))
+        self.declare_parameter("lockstep_period_s", 0.01)
+        self.declare_parameter("lockstep_timeout_s", 10.0)
+        participants = [n for n in self._p("lockstep_participants") if n]
+        # the barrier (lock-step) counts the publishers created after it; None: wall-time pacing
+        self.barrier = Coordinator(self, participants, self._on_step_complete) if participants else None
+        self._step_done = threading.Event()
         self.diagnostics = DiagnosticsPublisher(self)
         self._pubs: dict[str, object] = {}
         self._clock_pub = self.create_publisher(
@@ -97,7 +123,7 @@ class ReplayNode(Node):
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(lambda _params: self.restart())
         self._diag_timer = self.create_timer(1.0, self._update_diagnostics)
-        reason = self._check_all({n: self.get_parameter(n).value for n in self._names()})
+        reason = self._check_all({n: self.get_parameter(n).value for n in self._names()}, bool(participants))
         if reason:
             self._set_state(ERROR, f"invalid parameters: {reason}")
         else:
@@ -118,13 +144,15 @@ class ReplayNode(Node):
             "wait_for_subscribers",
             "wait_timeout_s",
             "queue_depth",
+            "lockstep_period_s",
+            "lockstep_timeout_s",
         ]
 
     def _p(self, name):
         return self.get_parameter(name).value
 
     @staticmethod
-    def _check_all(values: dict) -> str:
+    def _check_all(values: dict, lockstep: bool = False) -> str:
         checks = [
             ("rate", lambda v: v > 0.0, "rate must be > 0"),
             ("start_offset_s", lambda v: v >= 0.0, "start_offset_s must be >= 0"),
@@ -132,10 +160,14 @@ class ReplayNode(Node):
             ("wait_for_subscribers", lambda v: v >= 0, "wait_for_subscribers must be >= 0"),
             ("wait_timeout_s", lambda v: v >= 0.0, "wait_timeout_s must be >= 0"),
             ("queue_depth", lambda v: 1 <= v <= 100000, "queue_depth must be in [1, 100000]"),
+            ("lockstep_period_s", lambda v: 0.0 < v <= 60.0, "lockstep_period_s must be in (0, 60]"),
+            ("lockstep_timeout_s", lambda v: 0.1 <= v <= 3600.0, "lockstep_timeout_s must be in [0.1, 3600]"),
         ]
         for name, ok, reason in checks:
             if name in values and not ok(values[name]):
                 return reason
+        if lockstep and values.get("loop"):
+            return "loop cannot be used in lock-step (lockstep_participants): simulated time only runs forward"
         if "remap" in values:
             try:
                 parse_remap(values["remap"])
@@ -144,7 +176,10 @@ class ReplayNode(Node):
         return ""
 
     def _validate(self, params) -> SetParametersResult:
-        reason = self._check_all({p.name: p.value for p in params})
+        if self.barrier is not None and self.barrier.started:
+            reason = "lock-step playback has started (simulated time only runs forward): start a new replay"
+            return SetParametersResult(successful=False, reason=reason)
+        reason = self._check_all({p.name: p.value for p in params}, self.barrier is not None)
         return SetParametersResult(successful=not reason, reason=reason)
 
     # -- playback control
@@ -220,6 +255,8 @@ class ReplayNode(Node):
             "clock_period_s": 1.0 / float(self._p("clock_rate_hz")),
             "wait_for": int(self._p("wait_for_subscribers")),
             "wait_timeout_s": float(self._p("wait_timeout_s")),
+            "period_ns": max(1, int(round(float(self._p("lockstep_period_s")) * 1e9))),
+            "step_timeout_s": float(self._p("lockstep_timeout_s")),
         }
 
     def _publish_clock(self, bag_ns: int) -> None:
@@ -247,6 +284,11 @@ class ReplayNode(Node):
     def _run(self, plan: dict, stop: threading.Event) -> None:
         try:
             self._wait_for_subscribers(plan, stop)
+            if self.barrier is not None:
+                if self._run_lockstep(plan, stop):
+                    self._set_state(OK, f"finished: {self.published} messages published in lock-step")
+                    self.finished.set()
+                return
             clock = plan["clock"]
             pacer = self._pacer = ClockPacer(plan["clock_period_s"], time.monotonic())
             while not stop.is_set():
@@ -278,6 +320,66 @@ class ReplayNode(Node):
         except Exception as exc:  # a damaged bag must not kill the node
             self._set_state(ERROR, f"playback failed: {exc}")
             self.finished.set()
+
+    # -- lock-step playback (the barrier's coordinator)
+    def _on_step_complete(self) -> None:
+        """Every participant finished the announced step (called from the completing callback)."""
+        self._step_done.set()
+
+    def _run_lockstep(self, plan: dict, stop: threading.Event) -> bool:
+        """Play the recording step by step on the barrier; False if stopped first."""
+        barrier = self.barrier
+        said = 0.0
+        while not barrier.ready():
+            if stop.is_set():
+                return False
+            barrier.hello()
+            now = time.monotonic()
+            if now - said >= 1.0:
+                waiting = ", ".join(barrier.not_ready()) or "matching their topics"
+                self._set_state(OK, f"waiting for the lock-step participants: {waiting}")
+                said = now
+            stop.wait(0.1)
+        self._set_state(OK, f"playing {plan['bags']} in lock-step with {', '.join(barrier.book.expect)}")
+        sched = Schedule(plan["start_ns"], time.monotonic(), plan["rate"])
+        messages = bag_reader.iter_messages(plan["bags"], plan["topics"], start_ns=plan["start_ns"])
+        for t_ns, batch in lockstep_steps(messages, plan["start_ns"], plan["period_ns"]):
+            while (wait := sched.due(t_ns) - time.monotonic()) > 0.0:  # rate: an upper bound on the pace
+                if stop.wait(min(wait, 0.05)):
+                    return False
+            self._step_done.clear()
+            barrier.begin()  # the first step starts the run
+            if plan["clock"]:
+                self._publish_clock(t_ns)  # before the step's messages: none is stamped after the clock
+            for m in batch:
+                self._publish_message(m)
+            self._bag_time_ns = t_ns
+            barrier.announce(t_ns)
+            if not self._await_step(t_ns, plan, stop):
+                return False
+        self.loops = 1
+        return True
+
+    def _await_step(self, t_ns: int, plan: dict, stop: threading.Event) -> bool:
+        """Wait until every participant finished step ``t_ns``: nudges, then an ERROR naming who is late."""
+        start = nudged = time.monotonic()
+        late = False
+        while not self._step_done.wait(0.05):
+            if stop.is_set():
+                return False
+            now = time.monotonic()
+            if now - nudged >= _NUDGE_S:  # a lost best-effort /clock: say it again (repeats are ignored)
+                if plan["clock"]:
+                    self._publish_clock(t_ns)
+                self.barrier.repeat()
+                nudged = now
+            if not late and now - start > plan["step_timeout_s"]:
+                what = "; ".join(self.barrier.missing())
+                self._set_state(ERROR, f"lock-step: step t = {t_ns * 1e-9:.3f} s waits {now - start:.1f} s for: {what}")
+                late = True
+        if late:
+            self._set_state(OK, f"playing {plan['bags']} in lock-step (a late step went on)")
+        return True
 
     def _update_diagnostics(self) -> None:
         level, message = self._state
