@@ -33,6 +33,11 @@ def _samples():
     full.effort = [1.0, -2.0, math.inf]
     out[JointState] += [applied, full]
     out[FluidPressure].append(FluidPressure(fluid_pressure=1.5e5, variance=9e4))
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name="plant_sim: lockstep", message="µ waits")
+    status.values = [KeyValue(key="t_sim", value="1.250")]  # level is a ``byte`` field: bytes in rclpy
+    out[DiagnosticArray].append(DiagnosticArray(status=[status, DiagnosticStatus(level=DiagnosticStatus.OK)]))
     return out
 
 

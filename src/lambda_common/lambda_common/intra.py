@@ -379,22 +379,36 @@ def _view(msg) -> _View:
     d = out.__dict__
     for name, slot, kind in plan:
         v = getattr(msg, slot)
-        d[name] = v if kind == 0 else _view(v) if kind == 1 else _view_value(v)
+        d[name] = v if kind == 0 else _view(v) if kind == 1 else _view_value(v) if kind == 2 else _octet(v)
     return out
+
+
+def _octet(v) -> int:
+    """``byte`` (rclpy: a bytes of length 1) and ``char`` (a str of length 1) as rosbags' uint8."""
+    return v[0] if isinstance(v, (bytes, bytearray)) else ord(v) if isinstance(v, str) else int(v)
 
 
 _PLANS: dict[type, list] = {}
 
 
 def _plan(cls) -> list:
-    """(field name, slot, kind) per field: 0 immutable value, 1 nested message, 2 sequence or array."""
+    """Return (field name, slot, kind) per field.
+
+    Kinds: 0 immutable value, 1 nested message, 2 sequence or array, 3 ``byte``/``char`` scalar
+    (e.g. ``DiagnosticStatus.level``).
+    """
     from rosidl_parser.definition import AbstractGenericString, BasicType, NamespacedType
 
     slots = [s for s in cls.__slots__ if s != "_check_fields"]
     types = list(getattr(cls, "SLOT_TYPES", [None] * len(slots)))
     plan = []
     for slot, typ in zip(slots, types, strict=True):
-        kind = 0 if isinstance(typ, (BasicType, AbstractGenericString)) else 1 if isinstance(typ, NamespacedType) else 2
+        if isinstance(typ, BasicType) and typ.typename in ("byte", "char", "octet"):
+            kind = 3
+        elif isinstance(typ, (BasicType, AbstractGenericString)):
+            kind = 0
+        else:
+            kind = 1 if isinstance(typ, NamespacedType) else 2
         plan.append((slot[1:], slot, kind))
     return plan
 
