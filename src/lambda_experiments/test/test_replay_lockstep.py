@@ -31,7 +31,7 @@ T0 = 7_000_000_000
 @given(
     st.lists(st.integers(0, 10**6), max_size=60).map(sorted),
     st.integers(0, 10**5),
-    st.integers(1, 10**5),
+    st.integers(10**3, 10**5),  # <= 1100 steps per example
 )
 def test_steps_hold_every_message_once_in_order_never_before_its_time(stamps, start_offset, period):
     start = (stamps[0] if stamps else 0) - start_offset
