@@ -44,6 +44,7 @@ from can_gateway.sim_clock import MonotonicClock
 from lambda_common import contract, safety
 from lambda_common.diagnostics import ERROR, OK, STALE, WARN, DiagnosticsPublisher
 from lambda_common.latest import LatestInput
+from lambda_common.node_lifetime import explicit_lifetime
 from lambda_common.runtime import run_node
 
 PARAMETERS = {
@@ -191,6 +192,7 @@ def validate(name: str, value, known_interfaces=None, db=None) -> str | None:
     return None
 
 
+@explicit_lifetime
 class CanGatewayNode(Node):
     """CAN gateway between the test bed's bus and the topic contract.
 
@@ -508,7 +510,7 @@ class CanGatewayNode(Node):
     def destroy_node(self):
         """Send a last zero EM command, close the bus, then destroy the node."""
         self._closing = True
-        if self.core is not None:
+        if getattr(self, "core", None) is not None:  # None: also a half-built node
             self.core.stop(send_zero=True)
             self.core = None
         return super().destroy_node()

@@ -34,6 +34,7 @@ import time
 from dataclasses import dataclass
 
 from lambda_common import contract
+from lambda_common.node_lifetime import own
 
 __all__ = ["LatestInput", "Sample"]
 
@@ -121,6 +122,7 @@ class LatestInput:
                 self._handle = _rclpy.Subscription(
                     node.handle, self._msg_type, topic.name, contract.qos_profile(qos).get_c_qos_profile()
                 )
+            own(node, self._handle)  # in none of the node's lists: destroyed with the node, not by the GC
 
     def _on_msg(self, msg) -> None:
         """Keep the newest message (executed mode: the executor's callback).

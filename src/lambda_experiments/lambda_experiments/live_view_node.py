@@ -43,6 +43,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, DiagnosticsPublisher
+from lambda_common.node_lifetime import explicit_lifetime
 from lambda_common.runtime import run_node
 from lambda_experiments import live_view
 
@@ -87,6 +88,7 @@ def check_parameters(values: dict) -> list[str]:
     return out
 
 
+@explicit_lifetime
 class LiveViewNode(Node):
     """Subscribe to contract topics and log them on a Foxglove WebSocket server."""
 
@@ -183,7 +185,7 @@ class LiveViewNode(Node):
 
     def destroy_node(self):
         """Stop the WebSocket server, then destroy the node."""
-        if self._server is not None:
+        if getattr(self, "_server", None) is not None:  # None: also a half-built node
             self._server.stop()
             self._server = None
         return super().destroy_node()

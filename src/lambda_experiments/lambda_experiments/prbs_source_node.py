@@ -44,6 +44,7 @@ from rclpy.node import Node
 
 from lambda_common import contract, lockstep
 from lambda_common.diagnostics import OK, DiagnosticsPublisher
+from lambda_common.node_lifetime import explicit_lifetime
 from lambda_common.runtime import run_node
 from lambda_model.identification.prbs import prbs
 
@@ -105,6 +106,7 @@ def check_parameter(name: str, value) -> str | None:
     return None
 
 
+@explicit_lifetime
 class PrbsSourceNode(Node):
     """Publish a PRBS EM command after a settling interval, then 0 V (see the module docstring).
 

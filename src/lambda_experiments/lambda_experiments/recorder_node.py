@@ -74,6 +74,7 @@ from rclpy.node import Node
 
 from lambda_common import contract, intra, lockstep
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
+from lambda_common.node_lifetime import explicit_lifetime
 from lambda_common.runtime import run_node
 from lambda_common.time_jump import watch_backward_jumps
 from lambda_experiments.bag_writer import BagWriter
@@ -102,6 +103,7 @@ from lambda_experiments.recorder_core import (
 __all__ = ["RecorderNode", "main", "DEFAULT_EXCLUDE", "TopicTally"]
 
 
+@explicit_lifetime
 class RecorderNode(Node):
     """Record topics into a rosbag2-layout MCAP bag.
 
@@ -470,9 +472,11 @@ class RecorderNode(Node):
 
     def destroy_node(self):
         """Finalise the bag, then destroy the node."""
-        self._jump_handle.unregister()
+        if getattr(self, "_jump_handle", None) is not None:  # None: a half-built node
+            self._jump_handle.unregister()
         try:
-            self.close_bag()
+            if "_bag" in self.__dict__:  # absent: a half-built node
+                self.close_bag()
         except Exception as exc:
             self.finalise_error = self.finalise_error or f"closing the bag failed: {exc}"
             self.get_logger().error(f"closing the bag failed: {exc}")

@@ -50,6 +50,7 @@ from rclpy.node import Node
 
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
+from lambda_common.node_lifetime import explicit_lifetime
 from lambda_common.runtime import run_node
 from lambda_experiments import bag_reader
 from lambda_experiments.playback import ClockPacer, Schedule, parse_remap
@@ -58,6 +59,7 @@ from lambda_experiments.qos_convert import playback_qos
 __all__ = ["ReplayNode", "main"]
 
 
+@explicit_lifetime
 class ReplayNode(Node):
     """Play bags back with their original timing and publish ``/clock``.
 
@@ -293,7 +295,8 @@ class ReplayNode(Node):
 
     def destroy_node(self):
         """Stop the playback thread, then destroy the node."""
-        self.stop()
+        if "_thread" in self.__dict__:  # absent: a half-built node
+            self.stop()
         return super().destroy_node()
 
 

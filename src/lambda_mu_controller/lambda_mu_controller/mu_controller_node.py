@@ -45,6 +45,7 @@ from rclpy.parameter import Parameter
 from lambda_common import contract, lockstep
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.loader import LoadError
+from lambda_common.node_lifetime import explicit_lifetime
 from lambda_common.period_stats import PeriodStats
 from lambda_common.runtime import run_node
 from lambda_common.time_jump import CLOCK_JUMP_BACK_S, TimeEventReport, watch_backward_jumps
@@ -59,6 +60,7 @@ __all__ = ["MuControllerNode", "main"]
 NODE_NAME = "mu_controller"
 
 
+@explicit_lifetime
 class MuControllerNode(LifecycleNode):
     """Lifecycle node running the λ controller on the EM inverter command.
 
@@ -477,7 +479,8 @@ class MuControllerNode(LifecycleNode):
 
     def destroy_node(self):
         """Unregister the clock jump callback, then destroy the node."""
-        self._jump_handle.unregister()
+        if getattr(self, "_jump_handle", None) is not None:  # None: a half-built node
+            self._jump_handle.unregister()
         return super().destroy_node()
 
 

@@ -98,6 +98,7 @@ from rclpy.node import Node
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.lockstep import Coordinator, quiet_qos_events
+from lambda_common.node_lifetime import explicit_lifetime
 from lambda_common.period_stats import PeriodStats
 from lambda_common.runtime import run_node
 from lambda_model import kernel as K  # noqa: N812 (output columns K.Y_*)
@@ -121,6 +122,7 @@ from lambda_plant_sim.schedule import Every, SlotPacer, mode_name, plan_timer, t
 _CAN_RETRY_S = 2.0  # [s] wall time between attempts to open the CAN bus
 
 
+@explicit_lifetime
 class PlantSimNode(Node):
     """Plant simulator of the hybrid test bed (thesis Ch. 2-3).
 
@@ -309,8 +311,9 @@ class PlantSimNode(Node):
 
     def destroy_node(self):
         """Close the CAN bus (CAN modes), then destroy the node."""
-        with self._lock:
-            self._can.configure(None)
+        if getattr(self, "_can", None) is not None:  # None: a half-built node
+            with self._lock:
+                self._can.configure(None)
         return super().destroy_node()
 
     # ------------------------------------------------------------------ inputs

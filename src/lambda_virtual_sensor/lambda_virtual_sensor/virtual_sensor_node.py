@@ -88,6 +88,7 @@ from rclpy.parameter import Parameter
 
 from lambda_common import contract, lockstep
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
+from lambda_common.node_lifetime import explicit_lifetime
 from lambda_common.period_stats import PeriodStats
 from lambda_common.runtime import run_node
 from lambda_common.time_jump import TimeEventReport, watch_backward_jumps
@@ -117,6 +118,7 @@ _KELVIN = 273.15
 SOURCE_RESTART_S = 1.0
 
 
+@explicit_lifetime
 class VirtualSensorNode(Node):
     """Virtual lambda sensor (thesis Ch. 2, Sec. 4.5).
 
@@ -568,7 +570,8 @@ class VirtualSensorNode(Node):
 
     def destroy_node(self):
         """Unregister the clock jump callback, then destroy the node."""
-        self._jump_handle.unregister()
+        if getattr(self, "_jump_handle", None) is not None:  # None: a half-built node
+            self._jump_handle.unregister()
         return super().destroy_node()
 
 

@@ -38,6 +38,7 @@ from std_srvs.srv import Trigger
 
 from lambda_common import contract, lockstep
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
+from lambda_common.node_lifetime import explicit_lifetime
 from lambda_common.runtime import run_node
 from lambda_common.time_jump import TimeEventReport, watch_backward_jumps
 from waterbrake_bridge.limits import default_torque_curve, load_torque_curve
@@ -84,6 +85,7 @@ def resolve_profile_path(name: str) -> pathlib.Path:
     raise ProfileError([(name, 0, "profile_file", "file not found (neither a path nor in config/)")])
 
 
+@explicit_lifetime
 class WaterbrakeBridgeNode(Node):
     """Water-brake load-profile bridge."""
 
@@ -331,7 +333,8 @@ class WaterbrakeBridgeNode(Node):
 
     def destroy_node(self):
         """Unregister the clock jump callback, then destroy the node."""
-        self._jump_handle.unregister()
+        if getattr(self, "_jump_handle", None) is not None:  # None: a half-built node
+            self._jump_handle.unregister()
         return super().destroy_node()
 
 
