@@ -30,7 +30,10 @@ TRANSITIONS = ("configure", "activate", "deactivate", "cleanup", "shutdown")
 def _node(context):
     from rclpy.node import Node
 
-    return Node(f"_ros2_standin_{int(time.time() * 1e3) % 100000}", context=context, start_parameter_services=False)
+    from lambda_common.node_lifetime import make
+
+    name = f"_ros2_standin_{int(time.time() * 1e3) % 100000}"
+    return make(Node, name, context=context, start_parameter_services=False)
 
 
 def _call(node, srv_type, name: str, request, timeout: float):
@@ -217,16 +220,18 @@ def main(argv: list[str] | None = None) -> int:
 
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = _node(context)
-    executor = SingleThreadedExecutor(context=context)  # kept: the node holds it only weakly
-    executor.add_node(node)
+    node = None
     try:
+        node = _node(context)
+        executor = SingleThreadedExecutor(context=context)  # kept: the node holds it only weakly
+        executor.add_node(node)
         return _HANDLERS[args.command](node, args)
     except (LookupError, TimeoutError) as exc:
         print(f"ros2: {exc}", file=sys.stderr)
         return 1
     finally:
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
         context.try_shutdown()
 
 

@@ -246,7 +246,10 @@ class Monitor:
     def __init__(self, progress: Progress, domain_id: int, prbs: bool = False, name: str = "experiment_runner"):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
+
+        from lambda_common.node_lifetime import make
 
         self.progress = progress
         self.prbs = prbs
@@ -255,15 +258,22 @@ class Monitor:
         self.sim_end_s: float | None = None
         self._ctx = rclpy.Context()
         rclpy.init(context=self._ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(name, context=self._ctx)
-        t = c.DIAGNOSTICS
-        self.node.create_subscription(c.msg_class(t), t.name, self._on_diagnostics, c.qos_profile(t))
-        if not prbs:
-            t = c.WATERBRAKE_PROFILE_STATUS
-            on_status = progress.on_status
-            self.node.create_subscription(c.msg_class(t), t.name, lambda m: on_status(m.data), c.qos_profile(t))
-        self._ex = SingleThreadedExecutor(context=self._ctx)
-        self._ex.add_node(self.node)
+        self.node = None
+        try:  # a failure half-way leaves neither the node nor the context to the garbage collector
+            self.node = make(Node, name, context=self._ctx)
+            t = c.DIAGNOSTICS
+            self.node.create_subscription(c.msg_class(t), t.name, self._on_diagnostics, c.qos_profile(t))
+            if not prbs:
+                t = c.WATERBRAKE_PROFILE_STATUS
+                on_status = progress.on_status
+                self.node.create_subscription(c.msg_class(t), t.name, lambda m: on_status(m.data), c.qos_profile(t))
+            self._ex = SingleThreadedExecutor(context=self._ctx)
+            self._ex.add_node(self.node)
+        except BaseException:
+            if self.node is not None:
+                self.node.destroy_node()
+            self._ctx.try_shutdown()
+            raise
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._clients: dict[str, object] = {}
@@ -352,12 +362,16 @@ class Monitor:
             time.sleep(0.05)
 
     def close(self) -> None:
-        """Tear the monitor down."""
+        """Tear the monitor down (the node and the context also if a step before fails)."""
         self._stop.set()
-        self._thread.join(timeout=2.0)
-        self._ex.shutdown()
-        self.node.destroy_node()
-        self._ctx.try_shutdown()
+        try:
+            self._thread.join(timeout=2.0)
+            self._ex.shutdown()
+        finally:
+            try:
+                self.node.destroy_node()
+            finally:
+                self._ctx.try_shutdown()
 
 
 def _prbs_status(progress: Progress, st) -> None:

@@ -80,12 +80,16 @@ def main(argv=None) -> int:
 
     import rclpy
     from rcl_interfaces.srv import SetParametersAtomically
+    from rclpy.node import Node
     from rclpy.parameter import Parameter
+
+    from lambda_common.node_lifetime import make
 
     context = rclpy.Context()
     rclpy.init(context=context)
+    node = None
     try:
-        node = rclpy.create_node("swap_controller", context=context)
+        node = make(Node, "swap_controller", context=context)
         client = node.create_client(SetParametersAtomically, f"{node_name}/set_parameters_atomically")
         if not client.wait_for_service(timeout_sec=args.timeout):
             print(f"swap_controller: no node {node_name} (service not available)", file=sys.stderr)
@@ -110,6 +114,8 @@ def main(argv=None) -> int:
         print(f"swap_controller: {node_name} runs {ctype} from {args.file} ({len(send)} parameters)")
         return 0
     finally:
+        if node is not None:
+            node.destroy_node()
         context.try_shutdown()
 
 
