@@ -4,8 +4,11 @@
 coordinated domain id, spins the nodes added to it on a
 ``MultiThreadedExecutor`` in a background thread, and tears everything down:
 nodes destroyed, executor shut down, context shut down, spin thread joined.
-``ROS_AUTOMATIC_DISCOVERY_RANGE`` must be ``LOCALHOST``; the harness refuses
-to start otherwise.
+A node made in the harness context but never added (or left half-built by a
+failing constructor) is released at close too and named in
+:attr:`RosHarness.leaked` (the test fixtures fail on it, see
+:mod:`lambda_common.rcl_leaks`).  ``ROS_AUTOMATIC_DISCOVERY_RANGE`` must be
+``LOCALHOST``; the harness refuses to start otherwise.
 """
 
 from __future__ import annotations
@@ -63,7 +66,12 @@ class RosHarness:
         from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
 
+        from lambda_common import rcl_leaks
+
         require_localhost_discovery()
+        if executor not in ("multi", "single", "events"):
+            raise ValueError(f"executor must be 'multi', 'single' or 'events', not {executor!r}")
+        self._made_from = rcl_leaks.position()
         self.domain_id = int(domain_id)
         self.context = rclpy.Context()
         rclpy.init(
@@ -71,17 +79,21 @@ class RosHarness:
             domain_id=self.domain_id,
             signal_handler_options=SignalHandlerOptions.NO,
         )
-        if executor == "multi":
-            self.executor = MultiThreadedExecutor(num_threads=num_threads, context=self.context)
-        elif executor == "single":
-            self.executor = SingleThreadedExecutor(context=self.context)
-        elif executor == "events":
-            from rclpy.experimental import EventsExecutor
+        try:
+            if executor == "multi":
+                self.executor = MultiThreadedExecutor(num_threads=num_threads, context=self.context)
+            elif executor == "single":
+                self.executor = SingleThreadedExecutor(context=self.context)
+            else:
+                from rclpy.experimental import EventsExecutor
 
-            self.executor = EventsExecutor(context=self.context)
-        else:
-            raise ValueError(f"executor must be 'multi', 'single' or 'events', not {executor!r}")
+                self.executor = EventsExecutor(context=self.context)
+        except BaseException:
+            self.context.try_shutdown()
+            raise
         self._nodes: list = []
+        #: what made each node of the harness context that was never added (see :meth:`close`)
+        self.leaked: list[str] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="ros-harness-spin", daemon=True)
         self._thread.start()
@@ -101,22 +113,44 @@ class RosHarness:
         """Create, add and return a plain ``rclpy.node.Node`` in the harness context."""
         from rclpy.node import Node
 
-        return self.add(Node(name, context=self.context, **kwargs))
+        from lambda_common.node_lifetime import make
+
+        return self.add(make(Node, name, context=self.context, **kwargs))
 
     def wait_for(self, predicate: Callable[[], bool], timeout_s: float = 5.0) -> bool:
         """Wait (wall time) until ``predicate()`` is true while the executor spins."""
         return wait_for(predicate, timeout_s)
 
     def close(self) -> None:
-        """Stop spinning and destroy every node, the executor and the context."""
+        """Stop spinning, destroy every node, the executor and the context.
+
+        Every node is destroyed even if one's ``destroy_node`` raises (the first such error is
+        raised at the end), and released (:func:`lambda_common.node_lifetime.release`: a lifecycle
+        node's state machine too).  Nodes of the harness context that were never added and still
+        hold an rcl node are released before the context shuts down and listed in :attr:`leaked`.
+        """
+        from lambda_common import rcl_leaks
+        from lambda_common.node_lifetime import release
+
         self._stop.set()
         self._thread.join(timeout=5.0)
+        error: BaseException | None = None
         for node in self._nodes:
             try:
                 self.executor.remove_node(node)
             except Exception:
                 pass
-            node.destroy_node()
+            try:
+                node.destroy_node()
+            except Exception as exc:
+                error = error or exc
+            finally:
+                release(node)
         self._nodes.clear()
+        for node, what in rcl_leaks.left_in(self._made_from, self.context):
+            release(node)
+            self.leaked.append(what)
         self.executor.shutdown(timeout_sec=2.0)
         self.context.try_shutdown()
+        if error is not None:
+            raise error
