@@ -1,12 +1,15 @@
 """The test suite's leak check: no rclpy node, context or DDS participant outlives the test that made it.
 
-A node nobody destroyed is freed by Python's cyclic garbage collector at an arbitrary moment, on
-whatever thread allocates then; its ``rcl_node_fini`` (and Fast DDS' ``destroy_participant`` for
-the last node of a context) can deadlock against an executor or another participant that is busy
-(see :mod:`lambda_common.node_lifetime`).  :func:`track` (called once by the repository's
+A node nobody destroyed is finalised whenever its last reference goes -- by Python's cyclic
+garbage collector at an arbitrary moment, on whatever thread allocates then; its
+``rcl_node_fini`` (and Fast DDS' ``destroy_participant`` for the last node of a context) can
+deadlock against an executor or another participant that is busy (see
+:mod:`lambda_common.node_lifetime`).  :func:`track` (called once by the repository's
 ``conftest.py``) records every ``rclpy.node.Node`` and every ``rclpy.Context.init`` from then on,
-with the code that made it; after each test :func:`check_since` releases what the test left --
-at that known moment, on the main thread -- and names it, so that the test fails.
+with the code that made it, and keeps each one's C++ handle: a node dropped without
+``destroy_node`` keeps its rcl node until the check.  After each test :func:`check_since` releases
+what the test left -- at that known moment, on the main thread -- and names it, so that the test
+fails.
 
 Cost: a weak reference and a short stack walk per node or context made; one scan of
 ``/proc/self/task`` before the first node of a test and one after it (about 1 ms each), nothing
@@ -22,19 +25,45 @@ import sys
 import threading
 import weakref
 
-__all__ = ["Mark", "check_since", "dds_participants", "left_in", "mark", "position", "release_all", "track"]
+__all__ = ["Mark", "check_since", "dds_participants", "mark", "position", "release_all", "release_left", "track"]
+
+_SKIP = ("site-packages", __file__, os.path.join("lambda_common", "node_lifetime.py"))  # rclpy, pytest
+
+
+class _Made:
+    """One node or context made: sequence number, weak reference, its handle (kept), what made it."""
+
+    __slots__ = ("seq", "ref", "context", "handle", "what", "is_context")
+
+    def __init__(self, seq: int, obj, what: str, is_context: bool = False):
+        self.seq, self.ref, self.what, self.is_context = seq, weakref.ref(obj), what, is_context
+        self.context = None  # a node's context (weak)
+        self.handle = None  # the rclpy C++ handle, kept: a dropped node's rcl node waits for the check
+
+    def gone(self) -> bool:
+        """Whether the object is freed and its handle destroyed or shut down (nothing left to check)."""
+        from lambda_common.node_lifetime import _alive
+
+        if self.ref() is not None:
+            return False
+        if self.handle is None or not _alive(self.handle):
+            return True
+        if self.is_context:  # shut down is enough (rcl_context_fini when the handle goes, now)
+            with self.handle:
+                return not self.handle.ok()
+        return False
+
 
 _lock = threading.Lock()
-_nodes: list[tuple[int, weakref.ref, str]] = []  # (sequence number, node, what made it)
-_contexts: list[tuple[int, weakref.ref, str]] = []
+_nodes: list[_Made] = []
+_contexts: list[_Made] = []
 _seq = [0]
 _baseline: list = [None]  # DDS participants before the first node since the last mark (None: no node since)
 _installed = [False]
-_SKIP = (os.sep + "rclpy" + os.sep, __file__, os.path.join("lambda_common", "node_lifetime.py"))
 
 
 def _site(depth: int = 3) -> str:
-    """``file:line`` of the first frames outside rclpy (innermost first), relative to the working directory."""
+    """``file:line`` of the first frames outside libraries (innermost first), relative to the working directory."""
     out = []
     frame = sys._getframe(2)
     while frame is not None and len(out) < depth:
@@ -62,15 +91,25 @@ def track() -> None:
             if _baseline[0] is None:
                 _baseline[0] = dds_participants()
             _seq[0] += 1
-            _nodes.append((_seq[0], weakref.ref(self), f"{type(self).__name__} {node_name!r} made at {_site()}"))
-        node_init(self, node_name, *args, **kwargs)
+            rec = _Made(_seq[0], self, f"{type(self).__name__} {node_name!r} made at {_site()}")
+            _nodes.append(rec)
+        try:
+            node_init(self, node_name, *args, **kwargs)
+        finally:  # also a half-built node's
+            rec.handle = self.__dict__.get("_Node__node")
+            ctx = self.__dict__.get("_context")
+            rec.context = None if ctx is None else weakref.ref(ctx)
 
     @functools.wraps(context_init)
     def tracked_context_init(self, *args, **kwargs):
         with _lock:
             _seq[0] += 1
-            _contexts.append((_seq[0], weakref.ref(self), f"a context initialised at {_site()}"))
-        return context_init(self, *args, **kwargs)
+            rec = _Made(_seq[0], self, f"a context initialised at {_site()}", is_context=True)
+            _contexts.append(rec)
+        try:
+            return context_init(self, *args, **kwargs)
+        finally:
+            rec.handle = self.handle
 
     Node.__init__ = tracked_node_init
     Context.init = tracked_context_init
@@ -85,8 +124,8 @@ def mark() -> Mark:
     """Start a test: nodes and contexts made from now on are checked by :func:`check_since`."""
     with _lock:
         _baseline[0] = None
-        _nodes[:] = [r for r in _nodes if r[1]() is not None]
-        _contexts[:] = [r for r in _contexts if r[1]() is not None]
+        _nodes[:] = [r for r in _nodes if not r.gone()]
+        _contexts[:] = [r for r in _contexts if not r.gone()]
         return Mark(_seq[0])
 
 
@@ -96,17 +135,31 @@ def position() -> Mark:
         return Mark(_seq[0])
 
 
-def left_in(since: Mark, context=None) -> list[tuple[object, str]]:
-    """Nodes made after ``since`` (in ``context``, if given) that still hold an rcl node, with what made them."""
-    from lambda_common.node_lifetime import is_released
+def release_left(since: Mark, context=None) -> list[str]:
+    """Release the nodes made after ``since`` (in ``context``, if given) that still hold an rcl node.
+
+    A node still referenced is released (:func:`lambda_common.node_lifetime.release`); a node
+    already freed without ``destroy_node`` has its kept handle destroyed.  Returns what made
+    each, one line per node.
+    """
+    from lambda_common.node_lifetime import _alive, is_released, release
 
     with _lock:
-        records = [(ref(), what) for seq, ref, what in _nodes if seq > since]
-    return [
-        (node, what)
-        for node, what in records
-        if node is not None and (context is None or node.__dict__.get("_context") is context) and not is_released(node)
-    ]
+        records = [r for r in _nodes if r.seq > since]
+    out = []
+    for rec in records:
+        ctx = None if rec.context is None else rec.context()
+        if context is not None and ctx is not context and rec.context is not None:
+            continue
+        node = rec.ref()
+        if node is not None:
+            if not is_released(node):
+                release(node)
+                out.append(f"node never destroyed: {rec.what}")
+        elif rec.handle is not None and _alive(rec.handle):
+            rec.handle.destroy_when_not_in_use()
+            out.append(f"node dropped without destroy_node (its rcl node kept until now): {rec.what}")
+    return out
 
 
 def dds_participants() -> frozenset[int] | None:
@@ -129,24 +182,28 @@ def dds_participants() -> frozenset[int] | None:
 def check_since(since: Mark) -> list[str]:
     """Release what was made after ``since`` and is still alive; return one line per leak (empty: none).
 
-    Nodes still holding an rcl node are released (:func:`lambda_common.node_lifetime.release`),
-    contexts still initialised are shut down, then the DDS participants made since are counted: one
-    still alive means something else holds an rcl node; ``gc.collect()`` is run then (at this
-    known moment rather than later) and its effect reported.
+    Nodes still holding an rcl node are released (:func:`release_left`), contexts still
+    initialised are shut down, then the DDS participants made since are counted: one still alive
+    means something else holds an rcl node; ``gc.collect()`` is run then (at this known moment
+    rather than later) and its effect reported.
     """
-    from lambda_common.node_lifetime import release
+    from lambda_common.node_lifetime import _alive
 
-    problems = []
-    for node, what in left_in(since):
-        release(node)
-        problems.append(f"node never destroyed (released by the leak check): {what}")
+    problems = [f"{p} (released by the leak check)" for p in release_left(since)]
     with _lock:
-        contexts = [(ref(), what) for seq, ref, what in _contexts if seq > since]
+        contexts = [r for r in _contexts if r.seq > since]
         before = _baseline[0]
-    for ctx, what in contexts:
+    for rec in contexts:
+        ctx = rec.ref()
         if ctx is not None and ctx.ok():
             ctx.try_shutdown()
-            problems.append(f"context never shut down (shut down by the leak check): {what}")
+            problems.append(f"context never shut down (shut down by the leak check): {rec.what}")
+        elif ctx is None and rec.handle is not None and _alive(rec.handle):
+            with rec.handle:
+                running = rec.handle.ok()
+            if running:
+                rec.handle.shutdown()
+                problems.append(f"context dropped without shutdown (shut down by the leak check): {rec.what}")
     now = dds_participants()
     if before is not None and now is not None and now - before:
         left = len(now - before)
@@ -159,10 +216,4 @@ def check_since(since: Mark) -> list[str]:
 
 def release_all() -> list[str]:
     """Release every tracked node still holding an rcl node (the end of a session); return what they were."""
-    out = []
-    from lambda_common.node_lifetime import release
-
-    for node, what in left_in(Mark(0)):
-        release(node)
-        out.append(what)
-    return out
+    return release_left(Mark(0))

@@ -92,7 +92,7 @@ class RosHarness:
             self.context.try_shutdown()
             raise
         self._nodes: list = []
-        #: what made each node of the harness context that was never added (see :meth:`close`)
+        #: what made each node of the harness context left undestroyed, never added (see :meth:`close`)
         self.leaked: list[str] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="ros-harness-spin", daemon=True)
@@ -127,7 +127,8 @@ class RosHarness:
         Every node is destroyed even if one's ``destroy_node`` raises (the first such error is
         raised at the end), and released (:func:`lambda_common.node_lifetime.release`: a lifecycle
         node's state machine too).  Nodes of the harness context that were never added and still
-        hold an rcl node are released before the context shuts down and listed in :attr:`leaked`.
+        hold an rcl node (also those dropped without ``destroy_node``, whose rcl node the leak
+        check keeps) are released before the context shuts down and listed in :attr:`leaked`.
         """
         from lambda_common import rcl_leaks
         from lambda_common.node_lifetime import release
@@ -147,9 +148,7 @@ class RosHarness:
             finally:
                 release(node)
         self._nodes.clear()
-        for node, what in rcl_leaks.left_in(self._made_from, self.context):
-            release(node)
-            self.leaked.append(what)
+        self.leaked += rcl_leaks.release_left(self._made_from, self.context)
         self.executor.shutdown(timeout_sec=2.0)
         self.context.try_shutdown()
         if error is not None:

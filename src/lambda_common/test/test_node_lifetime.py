@@ -125,7 +125,20 @@ def test_the_harness_releases_and_names_a_node_it_was_not_given(ros_domain_id):
     h.close()
     assert is_released(stray) and participants() == before
     assert len(h.leaked) == 1
-    assert "'lifetime_stray'" in h.leaked[0] and "test_node_lifetime.py:" in h.leaked[0]
+    assert "node never destroyed: Node 'lifetime_stray'" in h.leaked[0] and "test_node_lifetime.py:" in h.leaked[0]
+
+
+def test_a_node_dropped_without_destroy_keeps_its_rcl_node_until_the_check(ros_domain_id):
+    """Freed by its last reference going (here at once; in a cycle, whenever the GC runs): the check
+    kept its handle, so the participant goes at the check, not at the drop."""
+    before = participants()
+    h = RosHarness(ros_domain_id)
+    Node("lifetime_dropped", context=h.context)  # no reference kept
+    assert participants() - before  # still there: the leak check holds the rcl node
+    h.close()
+    assert participants() == before
+    assert h.leaked == [h.leaked[0]] and h.leaked[0].startswith("node dropped without destroy_node")
+    assert "'lifetime_dropped'" in h.leaked[0]
 
 
 def test_the_leak_check_releases_what_a_test_left_and_says_what_made_it(ros_domain_id):
@@ -136,10 +149,22 @@ def test_the_leak_check_releases_what_a_test_left_and_says_what_made_it(ros_doma
     node = Managed(context=ctx)
     problems = rcl_leaks.check_since(since)
     assert len(problems) == 2, problems
-    assert "node never destroyed" in problems[0] and "Managed 'lifetime_managed'" in problems[0]
+    assert problems[0].startswith("node never destroyed: Managed 'lifetime_managed' made at")
     assert "test_node_lifetime.py:" in problems[0]
-    assert "context never shut down" in problems[1]
+    assert problems[1].startswith("context never shut down")
     assert is_released(node) and not ctx.ok() and participants() == before
+
+
+def test_the_leak_check_shuts_down_a_dropped_context(ros_domain_id):
+    since = rcl_leaks.mark()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=ros_domain_id)
+    handle = ctx.handle
+    del ctx
+    problems = rcl_leaks.check_since(since)
+    assert len(problems) == 1 and problems[0].startswith("context dropped without shutdown"), problems
+    with handle:
+        assert not handle.ok()
 
 
 def test_the_leak_check_counts_participants_whatever_holds_them(ros_domain_id):
