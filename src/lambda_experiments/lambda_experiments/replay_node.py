@@ -67,6 +67,7 @@ from rclpy.node import Node
 from lambda_common import contract
 from lambda_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher
 from lambda_common.lockstep import Coordinator
+from lambda_common.node_lifetime import explicit_lifetime
 from lambda_common.runtime import run_node
 from lambda_experiments import bag_reader
 from lambda_experiments.playback import ClockPacer, Schedule, lockstep_steps, parse_remap
@@ -77,6 +78,7 @@ __all__ = ["ReplayNode", "main"]
 _NUDGE_S = 0.5  # a lock-step step waiting this long re-sends /clock and its announcement (best-effort /clock)
 
 
+@explicit_lifetime
 class ReplayNode(Node):
     """Play bags back with their original timing and publish ``/clock``.
 
@@ -395,7 +397,8 @@ class ReplayNode(Node):
 
     def destroy_node(self):
         """Stop the playback thread, then destroy the node."""
-        self.stop()
+        if "_thread" in self.__dict__:  # absent: a half-built node
+            self.stop()
         return super().destroy_node()
 
 
