@@ -83,13 +83,23 @@ def test_nested_sequences_and_strings_are_laid_out_from_the_template():
         assert enc.pack(offset, data) == intra.serialize(msg(offset, data))
 
 
-def test_a_template_the_checker_cannot_serialise_is_refused():
-    """diagnostic_msgs/DiagnosticStatus's byte level: the reference serialiser refuses it, so the
-    layout cannot be checked and the caller publishes typed messages."""
+def test_a_template_the_checker_cannot_serialise_is_refused(monkeypatch):
+    """A template the reference serialiser refuses cannot have its layout checked: refused, and the
+    caller publishes typed messages.  (diagnostic_msgs/DiagnosticStatus's ``byte`` level was such a
+    template until ``intra.serialize`` took byte fields; it now packs, byte for byte.)"""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
-    with pytest.raises(ValueError, match="cannot serialise the template"):
-        FixedEncoder(DiagnosticArray(status=[DiagnosticStatus(level=b"\x01", name="plant")]), STAMP)
+    from lambda_common import intra
+
+    diag = DiagnosticArray(status=[DiagnosticStatus(level=b"\x01", name="plant")])
+    assert FixedEncoder(diag, STAMP).pack(3, 4) == intra.serialize(_stamped(diag, 3, 4))
+
+    def refuse(msg):
+        raise TypeError("no serialiser for this field")
+
+    monkeypatch.setattr(intra, "serialize", refuse)
+    with pytest.raises(ValueError, match="cannot serialise the template.*no serialiser"):
+        FixedEncoder(diag, STAMP)
 
 
 def test_bad_paths_lengths_and_values_are_refused_with_the_field_named():
