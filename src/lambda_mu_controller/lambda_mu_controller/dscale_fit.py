@@ -6,8 +6,8 @@ magnitude is fitted. Two fitters:
 * :func:`fit_log_magnitude` (default): weighted least squares on ``ln|d(jω)|`` over a product of
   second-order (and one first-order) sections ``(s² + a₁s + a₀)/(s² + b₁s + b₀)`` with all
   coefficients ``exp(θ)`` > 0, so every fit is stable, minimum phase and biproper by
-  construction; Levenberg–Marquardt with the analytic Jacobian, started from log-spaced corners
-  and from the fit one order lower.
+  construction; Levenberg–Marquardt (:mod:`.levmar`, deterministic) with the analytic Jacobian,
+  started from log-spaced corners and from the fit one order lower.
 * :func:`fit_magnitude`: SLICOT ``SB10YD`` (slycot), poles and zeros constrained to the open left
   half-plane (``flag = 1``).
 
@@ -25,6 +25,7 @@ import numpy as np
 import scipy.optimize
 
 from .decisions import earliest_within
+from .levmar import levenberg_marquardt
 
 __all__ = [
     "DScaleFit",
@@ -261,6 +262,25 @@ def theta_bounds(omega, order: int, margin: float = 10.0):
     return np.asarray(lo), np.asarray(hi)
 
 
+def _solve(fun, jac, t0, lo, hi, order: int) -> np.ndarray:
+    """Solve one start of the log-magnitude fit.
+
+    Levenberg–Marquardt (:func:`.levmar.levenberg_marquardt`: MINPACK's algorithm, deterministic),
+    SciPy's bounded trust-region reflective method from the same start only if that leaves the box
+    of :func:`theta_bounds`.  (SciPy's own ``method="lm"``, MINPACK ``lmder``, is not used: it
+    returns different solutions for identical inputs depending on the heap,
+    ``bench/minpack_heap_state.py``.)
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        res = levenberg_marquardt(fun, jac, t0, max_nfev=50 * (order + 1), xtol=1e-8)
+        x = res.x
+        if np.any(x < lo) or np.any(x > hi) or not np.all(np.isfinite(x)):
+            x = scipy.optimize.least_squares(
+                fun, t0, jac=jac, method="trf", bounds=(lo, hi), max_nfev=30 * (order + 1), xtol=1e-8
+            ).x
+    return x
+
+
 def fit_log_magnitude(omega, magnitude, order: int, *, weight=None, theta0=None) -> DScaleFit:
     """Weighted least-squares fit of ``ln|d(jω)|`` by the section model of ``order``.
 
@@ -309,14 +329,7 @@ def fit_log_magnitude(omega, magnitude, order: int, *, weight=None, theta0=None)
             t0 = np.clip(t0.copy(), lo + 1e-9, hi - 1e-9)
             t0[0] += float(np.sum(wt * (y - logmag(t0, w, order))) / max(np.sum(wt), 1e-300))
             t0[0] = float(np.clip(t0[0], lo[0] + 1e-9, hi[0] - 1e-9))
-            # Levenberg–Marquardt first (fast); bounded trust region only if it leaves the box
-            with np.errstate(over="ignore", invalid="ignore"):
-                res = scipy.optimize.least_squares(fun, t0, jac=jac, method="lm", max_nfev=50 * (order + 1), xtol=1e-8)
-            if np.any(res.x < lo) or np.any(res.x > hi) or not np.all(np.isfinite(res.x)):
-                res = scipy.optimize.least_squares(
-                    fun, t0, jac=jac, method="trf", bounds=(lo, hi), max_nfev=30 * (order + 1), xtol=1e-8
-                )
-            th_c = res.x
+            th_c = _solve(fun, jac, t0, lo, hi, order)
             found.append((float(np.sum((sw * (logmag(th_c, w, order) - y)) ** 2)), th_c))
         # the earliest start whose cost is within START_MARGIN of the lowest: two starts often reach
         # the same magnitude (a pole-zero pair that cancels is free to sit anywhere), and a bare
