@@ -6,7 +6,8 @@ of its Levenberg–Marquardt problems, an order-3 log-magnitude fit on 112 frequ
 the 1600 rpm design's fourth D step poses it.  It is solved many times in one process, with
 allocations of random sizes in between.  The script prints how many distinct solutions each
 entry point gives: ``least_squares(method="lm", jac=...)`` and ``leastsq(Dfun=...)`` both call
-``scipy.optimize._minpack._lmder``.  ``least_squares(method="trf")`` is the control.
+``scipy.optimize._minpack._lmder``; ``least_squares(method="trf")`` and the project's
+``levenberg_marquardt`` are the controls.
 
 Measured here (SciPy 1.17.1, NumPy 2.4.6, default and Prescott OpenBLAS kernels, one BLAS
 thread): ``least_squares`` lm gives 3 distinct solutions in 200 calls, up to 4e-10 apart, and
@@ -17,13 +18,19 @@ variation comes from ``lmder`` or from how SciPy hands it its arrays, probably m
 it is written.  Upstream has an open report of the symptom (scipy/scipy#15178, "least_squares
 for method='lm' with jac sometimes cannot get correct result").
 
-Tried on 2026-12-17 and not kept: trf instead of lm in ``fit_log_magnitude``, bounded, or unbounded
+The project no longer calls ``lmder``: since 2026-12-17 the D-scale fit solves with
+:func:`lambda_mu_controller.levmar.levenberg_marquardt` (MINPACK's algorithm in NumPy/LAPACK,
+rank-truncated, least-norm Gauss–Newton step), which this script runs as well: one solution in
+every run, and the same cost as lmder's to 1e-10 (``bench/bench_dscale_fit.py`` compares the two
+on every fit of the D-K iterations).  The script stays as the upstream reproducer.
+
+Tried before and not kept: trf instead of lm in ``fit_log_magnitude``, bounded, or unbounded
 with a bounded fallback.  ``_d_step`` gave one answer in 90 heap-perturbed calls, and ``synth``'s
 output files were byte-identical over four runs under Prescott.  All three shipped controllers
 still reproduced, within 5.8e-5, 3.6e-4 and 4e-6 of their frequency responses.  But the D-K
 invariant test on the textbook distillation problem failed
 (``test_every_iterate_is_stable_and_gamma_consistent``: at iterate 6, with order-5 D fits, γ was
-4 % above the previous controller's scaled norm).  A deterministic replacement must keep that.
+4 % above the previous controller's scaled norm).
 
 Run: ``. env.sh && python bench/minpack_heap_state.py [calls]``.
 """
@@ -38,6 +45,7 @@ import scipy
 import scipy.optimize
 
 from lambda_mu_controller.dscale_fit import logmag, logmag_jacobian
+from lambda_mu_controller.levmar import levenberg_marquardt
 
 CASE = json.loads((Path(__file__).resolve().parent / "data/dscale_fit_case_1600.json").read_text())
 X0, SW, W, Y = (np.array(CASE[k]) for k in ("theta0", "sw", "w", "y"))
@@ -60,6 +68,9 @@ def main(calls: int = 200) -> None:
         "leastsq(Dfun=jac)": lambda: scipy.optimize.leastsq(fun, X0.copy(), Dfun=jac, xtol=1e-8, maxfev=200)[0],
         'least_squares(method="trf", jac=jac)': lambda: (
             scipy.optimize.least_squares(fun, X0.copy(), jac=jac, method="trf", max_nfev=200, xtol=1e-8).x
+        ),
+        "levmar.levenberg_marquardt (project)": lambda: (
+            levenberg_marquardt(fun, jac, X0.copy(), max_nfev=200, xtol=1e-8).x
         ),
     }
     print(f"SciPy {scipy.__version__}, NumPy {np.__version__}; {calls} identical calls each")

@@ -28,8 +28,10 @@ Two deliberate differences, both about round-off deciding a step:
   first, and a tie in the column norms is broken by round-off.
 
 Identical inputs give bitwise identical results (for one BLAS kernel and thread count, as every
-LAPACK call does), and inputs that differ by round-off give results that differ by about the
-convergence tolerance, not by a different local minimum.
+LAPACK call does).  Inputs that differ by round-off give results that differ by about the
+convergence tolerance where the problem has a unique local minimum nearby; SciPy's lm moved a
+third of the D-K iterations' fits by more than that, some into another local minimum
+(``bench/bench_dscale_fit.py --round-off``).
 """
 
 from __future__ import annotations
