@@ -161,7 +161,7 @@ def _min_norm_solve(R, qtf):
     qr, tau, _, info = _dgeqrf(np.ascontiguousarray(R.T))
     if info != 0:
         raise np.linalg.LinAlgError(f"dgeqrf: info {info}")
-    z[:r] = _tri_solve(np.triu(qr[:r, :r]), qtf, 1)
+    z[:r] = _tri_solve(qr[:r, :r], qtf, 1)  # dtrtrs reads the upper triangle only
     out, _, info = _dormqr("L", "N", qr, tau, z.reshape(-1, 1), max(1, n))
     if info != 0:
         raise np.linalg.LinAlgError(f"dormqr: info {info}")
@@ -171,7 +171,8 @@ def _min_norm_solve(R, qtf):
 def _damped_solve(R, sqrt_par, qtf):
     """Solve ``min_z ‖R z − qtf‖² + λ‖z‖²``; return ``z`` and the triangular factor of ``[R; √λ I]``.
 
-    ``R`` is r × n upper trapezoidal, the factor ``S`` n × n upper triangular.
+    ``R`` is r × n upper trapezoidal, ``S`` n × n with the factor in its upper triangle (for
+    :func:`_tri_solve` only: below the diagonal are the Householder vectors).
 
     One Householder QR (LAPACK ``dgeqrf``) of ``[R qtf; √λ I 0]``: its last column becomes the
     transformed right-hand side.
@@ -184,7 +185,7 @@ def _damped_solve(R, sqrt_par, qtf):
     qr, _, _, info = _dgeqrf(M)
     if info != 0:
         raise np.linalg.LinAlgError(f"dgeqrf: info {info}")
-    S = np.triu(qr[:n, :n])
+    S = qr[:n, :n]  # upper triangle: dtrtrs reads nothing below the diagonal
     return _tri_solve(S, qr[:n, n].copy()), S
 
 
