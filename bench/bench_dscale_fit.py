@@ -18,7 +18,7 @@ CPU seconds (``time.process_time``) are read beside each other in one run; the m
 changes them.
 
 Measured here on 2026-12-17 (273 fits, 221 of order > 0; default kernel, one BLAS thread): sums
-of squares new / lm equal to 2.2e-7 on the three shipped families' fits (10 lower, 7 higher by
+of squares new / lm within [0.9984, 1 + 2.2e-7] on the three shipped families' fits (10 lower, 7 higher by
 more than 1e-9); on the textbook's 70, 6 lower and 6 higher, from 0.30 to 4.3 -- the order-3
 fits whose corner start has a cancelling pole–zero pair, where lm's answer is itself set by
 round-off (its own results under 1e-15 span up to a factor 2.2).  Under 1e-15 on the inputs
