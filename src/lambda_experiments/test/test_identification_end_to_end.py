@@ -1,7 +1,9 @@
 """End to end (issue 10): a recorded identification run -> ``identify`` -> a model the plant uses for Eq. 3.48.
 
-The identification experiment runs as a graph of processes (recorder, water-brake bridge holding
-600 N*m, plant simulator, PRBS source; no controller) on accelerated simulated time, the runner
+The identification experiment runs as the composed graph (recorder, water-brake bridge holding
+600 N*m, plant simulator, PRBS source in one process, lock-step; no controller: the separate-process
+graph gives the same figures, tests/test_experiment_runner.py, at a third of the pace) on
+accelerated simulated time, the runner
 identifies EM command -> EM torque (3 poles, 1 zero) from the bag, and the model is loaded into a
 :class:`lambda_model.plant.HybridPlant` through ``em.model_file`` of a parameter file.
 
@@ -54,8 +56,8 @@ def _ident_file(tmp_path):
         "record_topics": ["/testbed/em/command", "/sim/em/command_applied", "/testbed/joint_states", "/diagnostics"],
         # no identify.input: auto, the runner takes the command as the plant applied it (recorded here)
         "plant": {"seed": 3, "noise": True},
-        "time": {"accelerated": True, "rate": 2.5},
-        "graph": "processes",
+        "time": {"accelerated": True, "rate": 20.0},
+        "graph": "composed",
     }
     path = tmp_path / "ident.yaml"
     path.write_text(yaml.safe_dump(doc))
