@@ -44,6 +44,29 @@ def wait_for(predicate: Callable[[], bool], timeout_s: float, period_s: float = 
     return bool(predicate())
 
 
+def stir_heap(rng, keep: list) -> None:
+    """Allocate and free arrays of random sizes, keeping some alive: a different heap for the next call.
+
+    Between identical calls of a numerical routine, this exposes results that depend on the heap's
+    state (SciPy's MINPACK ``lmder`` did: ``bench/minpack_heap_state.py``).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Source of the sizes.
+    keep : list
+        Arrays kept alive across calls (the caller owns it; trimmed past 200).
+    """
+    import numpy as np
+
+    for _ in range(int(rng.integers(1, 20))):
+        a = np.empty(int(rng.integers(1, 400)))
+        if rng.random() < 0.5:
+            keep.append(a)
+    if len(keep) > 200:
+        del keep[: int(rng.integers(1, 100))]
+
+
 class RosHarness:
     """Isolated rclpy context + multi-threaded executor spinning in a thread.
 

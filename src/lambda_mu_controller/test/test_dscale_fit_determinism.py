@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lambda_common.testing import stir_heap
 from lambda_mu_controller.dscale_fit import fit_log_magnitude, logmag
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -33,16 +34,6 @@ def _textbook_fit_args(case):
     }
 
 
-def _stir_heap(rng, keep):
-    """Allocate and free arrays of random sizes, keeping some alive: a different heap for the next call."""
-    for _ in range(int(rng.integers(1, 20))):
-        a = np.empty(int(rng.integers(1, 400)))
-        if rng.random() < 0.5:
-            keep.append(a)
-    if len(keep) > 200:
-        del keep[: int(rng.integers(1, 100))]
-
-
 def _weighted_ss(fit, args, kwargs):
     omega, mag, order = args
     r = logmag(fit.theta, omega, order) - np.log(mag)
@@ -56,7 +47,7 @@ def test_identical_inputs_give_bitwise_identical_fits_whatever_the_heap(case):
     keep = []
     seen = set()
     for _ in range(60):
-        _stir_heap(rng, keep)
+        stir_heap(rng, keep)
         f = fit_log_magnitude(*args, **{k: (list(v) if isinstance(v, list) else v.copy()) for k, v in kwargs.items()})
         seen.add((f.theta.tobytes(), f.error, f.sys.A.tobytes(), f.sys.C.tobytes()))
     assert len(seen) == 1

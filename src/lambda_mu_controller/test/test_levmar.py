@@ -7,22 +7,13 @@ import numpy as np
 import pytest
 import scipy.optimize
 
+from lambda_common.testing import stir_heap
 from lambda_mu_controller import levmar
 from lambda_mu_controller.dscale_fit import logmag, logmag_jacobian
 
 ROOT = Path(__file__).resolve().parents[3]
 #: bench/minpack_heap_state.py's problem: an order-3 D-scale fit of the 1600 rpm design
 CASE = json.loads((ROOT / "bench/data/dscale_fit_case_1600.json").read_text())
-
-
-def _stir_heap(rng, keep):
-    """Allocate and free arrays of random sizes, keeping some alive: a different heap for the next call."""
-    for _ in range(int(rng.integers(1, 20))):
-        a = np.empty(int(rng.integers(1, 400)))
-        if rng.random() < 0.5:
-            keep.append(a)
-    if len(keep) > 200:
-        del keep[: int(rng.integers(1, 100))]
 
 
 def test_levenberg_marquardt_is_bitwise_deterministic_on_the_heap_reproducer():
@@ -40,7 +31,7 @@ def test_levenberg_marquardt_is_bitwise_deterministic_on_the_heap_reproducer():
     keep = []
     seen = set()
     for _ in range(60):
-        _stir_heap(rng, keep)
+        stir_heap(rng, keep)
         r = levmar.levenberg_marquardt(fun, jac, x0.copy(), max_nfev=200, xtol=1e-8)
         seen.add((r.x.tobytes(), r.cost, r.nfev, r.status))
     assert len(seen) == 1
