@@ -30,7 +30,7 @@ from __future__ import annotations
 import struct
 from collections.abc import Sequence
 
-__all__ = ["CDR_LE_HEADER", "FixedEncoder"]
+__all__ = ["CDR_LE_HEADER", "FixedEncoder", "scalar_value"]
 
 #: rosidl basic type -> (struct code, size [bytes]).
 _BASIC = {
@@ -54,8 +54,12 @@ CDR_LE_HEADER = b"\x00\x01\x00\x00"
 _PAD = object()  # an alignment gap: no value
 
 
-def _number(v):
-    """Return a field value as struct packs it: rclpy holds ``byte`` as bytes and ``char`` as str."""
+def scalar_value(v):
+    """Return a scalar field's value as a number (what struct packs and rosbags serialises).
+
+    rclpy holds ``byte`` as bytes of length 1 and ``char`` as a str of length 1; numpy scalars
+    become Python numbers.
+    """
     if isinstance(v, (bytes, bytearray)):
         return v[0]
     if isinstance(v, str):
@@ -152,7 +156,7 @@ class FixedEncoder:
             value = getattr(msg, slot)
             if isinstance(typ, BasicType):
                 code, size = _BASIC[typ.typename]
-                self._slots[path] = (self._primitive(code, size, _number(value)), None)
+                self._slots[path] = (self._primitive(code, size, scalar_value(value)), None)
             elif isinstance(typ, AbstractString):
                 self._string(value)
             elif isinstance(typ, NamespacedType):
@@ -164,7 +168,7 @@ class FixedEncoder:
                 inner = typ.value_type
                 if isinstance(inner, BasicType):
                     code, size = _BASIC[inner.typename]
-                    at = [self._primitive(code, size, _number(x)) for x in items]  # contiguous: one size
+                    at = [self._primitive(code, size, scalar_value(x)) for x in items]  # contiguous: one size
                     self._slots[path] = (at[0] if at else len(self._items), len(items))
                 elif isinstance(inner, AbstractString):
                     for x in items:

@@ -45,7 +45,7 @@ from collections import deque
 from collections.abc import Callable
 
 from lambda_common import contract
-from lambda_common.cdr import CDR_LE_HEADER
+from lambda_common.cdr import CDR_LE_HEADER, scalar_value
 
 __all__ = ["Bus", "attach", "bus_for", "copy_message", "enable", "spin"]
 
@@ -381,13 +381,9 @@ def _view(msg) -> _View:
     d = out.__dict__
     for name, slot, kind in plan:
         v = getattr(msg, slot)
-        d[name] = v if kind == 0 else _view(v) if kind == 1 else _view_value(v) if kind == 2 else _octet(v)
+        d[name] = v if kind == 0 else _view(v) if kind == 1 else _view_value(v) if kind == 2 else scalar_value(v)
     return out
 
-
-def _octet(v) -> int:
-    """``byte`` (rclpy: a bytes of length 1) and ``char`` (a str of length 1) as rosbags' uint8."""
-    return v[0] if isinstance(v, (bytes, bytearray)) else ord(v) if isinstance(v, str) else int(v)
 
 
 _PLANS: dict[type, list] = {}
